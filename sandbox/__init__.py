@@ -1,0 +1,1 @@
+"""skidsteer: a pymunk sandbox for trajectory tracking on skid-steering robots."""
