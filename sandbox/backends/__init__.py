@@ -65,6 +65,10 @@ class Backend(Protocol):
         """The current true state."""
         ...
 
+    def rock_poses(self) -> list[Pose]:
+        """Current poses of the level's rocks, in the order of the level's stone list."""
+        ...
+
 
 BackendFactory = Callable[[Level, np.random.Generator], Backend]
 """Builds a backend for a level; the generator is the backend's own random stream."""

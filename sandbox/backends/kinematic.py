@@ -37,6 +37,7 @@ class KinematicBackend:
         self.x_icr_v = (
             kin.x_icr_v_m if kin.x_icr_v_m is not None else float(rng.uniform(-half, half))
         )
+        self._rocks = [Pose(st.x_m, st.y_m, 0.0) for st in level.stones if st.kind == "rock"]
         self.dt = 1.0 / level.timing.physics_hz
         self._radius = spec.wheel_radius_m
         self._lag = lag_factor(self.dt, spec.wheel_time_constant_s)
@@ -97,3 +98,7 @@ class KinematicBackend:
             twist=self._twist,
             wheels=WheelSpeeds(self._wl, self._wr),
         )
+
+    def rock_poses(self) -> list[Pose]:
+        """The rocks never move here."""
+        return list(self._rocks)
