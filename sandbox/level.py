@@ -174,7 +174,11 @@ class ControllerSection(_Model):
 
     name: str = Field("feedforward", description="Registered controller name.")
     params: dict[str, ParamValue] = Field(
-        default_factory=dict, description="Controller parameters, by name."
+        default_factory=dict, description="Parameters of the default controller, by name."
+    )
+    tuning: dict[str, dict[str, ParamValue]] = Field(
+        default_factory=dict,
+        description="Per-controller parameters for this level: tuning.<controller> = {...}.",
     )
 
 
@@ -222,8 +226,10 @@ class Level(_Model):
     seed: int = Field(0, ge=0, description="Default random seed (--seed overrides).")
     arena: Arena = Field(default_factory=Arena)  # type: ignore[arg-type]
     robot: RobotSpec = Field(default_factory=RobotSpec)  # type: ignore[arg-type]
-    start: StartPose
-    trajectory: TrajectorySpec
+    start: StartPose = Field(description="The robot's start pose (table [start]).")
+    trajectory: TrajectorySpec = Field(
+        description='The reference (table [trajectory], chosen by its "kind").'
+    )
     stones: list[StoneSpec] = Field(default_factory=list, description="Bumps and rocks.")
     timing: Timing = Field(default_factory=Timing)  # type: ignore[arg-type]
     sensor: Sensor = Field(default_factory=Sensor)

@@ -1,0 +1,275 @@
+"""The ``skidsteer`` command line (also ``python -m sandbox``).
+
+Exit codes: 0 the level's pass criteria hold, 1 they do not, 2 bad input (a one-line
+message, no traceback), 3 the run stopped early on an error (its log and summary are
+still written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tomllib
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from sandbox.errors import LevelError, SandboxError
+
+SOURCE_LEVELS = Path(__file__).resolve().parent.parent / "levels"
+
+
+def level_dirs() -> list[Path]:
+    """Where level names are looked up: ./levels, then the source checkout's levels/."""
+    dirs = [Path.cwd() / "levels", SOURCE_LEVELS]
+    unique: list[Path] = []
+    for d in dirs:
+        if d.is_dir() and d.resolve() not in [u.resolve() for u in unique]:
+            unique.append(d)
+    return unique
+
+
+def shipped_levels() -> list[Path]:
+    """Every level file in the level folders, sorted by name."""
+    found: dict[str, Path] = {}
+    for d in level_dirs():
+        for path in sorted(d.glob("*.toml")):
+            found.setdefault(path.stem, path)
+    return [found[name] for name in sorted(found)]
+
+
+def resolve_level(arg: str) -> Path:
+    """A level argument as a file: a path, or the name of a shipped level."""
+    path = Path(arg)
+    if path.is_file():
+        return path
+    for d in level_dirs():
+        candidate = d / f"{arg.removesuffix('.toml')}.toml"
+        if candidate.is_file():
+            return candidate
+    names = ", ".join(p.stem for p in shipped_levels())
+    raise LevelError(arg, "", f"no such level file or shipped level (shipped: {names})")
+
+
+def _parse_params(items: Sequence[str]) -> dict[str, Any]:
+    from sandbox.level import parse_value
+
+    params: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise SandboxError(f"--param {item!r}: expected NAME=VALUE")
+        params[key.strip()] = parse_value(value.strip())
+    return params
+
+
+# ----------------------------------------------------------------------------- commands
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """``skidsteer run``."""
+    from sandbox.level import load_level
+    from sandbox.runner import run_level
+
+    path = resolve_level(args.level)
+    level = load_level(path, args.set or [])
+    controller = args.controller or level.controller.name
+    out = Path(args.out) if args.out else Path("runs") / f"{level.name}-{controller}-{args.backend}"
+    result = run_level(
+        level,
+        controller=controller,
+        params=_parse_params(args.param or []),
+        backend=args.backend,
+        seed=args.seed,
+        duration_s=args.duration,
+        out_dir=out,
+        plots=not args.no_plots,
+        progress=not args.quiet,
+        level_file=str(path),
+    )
+    if not args.quiet:
+        print_summary(result.summary, out)
+    if result.summary.get("error"):
+        print(f"skidsteer: error: {result.summary['error']}", file=sys.stderr)
+    return result.exit_code
+
+
+def print_summary(summary: dict[str, Any], out: Path) -> None:
+    """A short human-readable account of a run."""
+
+    def cm(key: str) -> str:
+        value = summary.get(key)
+        return "n/a" if value is None else f"{100 * value:.2f} cm"
+
+    settle = summary.get("settle_time_s")
+    rms_heading = summary.get("rms_heading_error_rad")
+    lines = [
+        f"level {summary['level']}  controller {summary['controller']}  "
+        f"backend {summary['backend']}  seed {summary['seed']}",
+        f"  simulated {summary['simulated_s']:.2f} s in {summary['wall_time_s']:.2f} s "
+        f"({summary['physics_steps']} physics steps, "
+        f"{(summary['physics_steps_per_s'] or 0):,.0f} steps/s)",
+        f"  position error: max {cm('max_position_error_m')}, rms {cm('rms_position_error_m')}, "
+        f"max after settle {cm('max_position_error_after_settle_m')}, "
+        f"final {cm('final_position_error_m')}",
+        "  heading error rms "
+        + ("n/a" if rms_heading is None else f"{rms_heading:.4f} rad")
+        + "  settle time "
+        + ("never" if settle is None else f"{settle:.2f} s"),
+    ]
+    for name, c in summary["criteria"].items():
+        value = "n/a" if c["value"] is None else f"{c['value']:.4g}"
+        lines.append(f"  {'ok  ' if c['passed'] else 'FAIL'} {name} = {value} (limit {c['limit']:g})")
+    lines.append(("PASSED" if summary["passed"] else "FAILED") + f"  -> {out}")
+    print("\n".join(lines))
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    """``skidsteer list``."""
+    from controllers import CONTROLLERS
+    from sandbox.backends import BACKENDS
+
+    print("levels:")
+    for path in shipped_levels():
+        try:
+            description = tomllib.loads(path.read_text(encoding="utf-8")).get("description", "")
+        except (OSError, tomllib.TOMLDecodeError):
+            description = "(unreadable)"
+        print(f"  {path.stem:<28} {description}")
+    print("controllers:")
+    for name, description in CONTROLLERS.describe().items():
+        print(f"  {name:<28} {description}")
+    print("backends:")
+    for name, description in BACKENDS.describe().items():
+        print(f"  {name:<28} {description}")
+    return 0
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    """``skidsteer schema``."""
+    from sandbox.level import Level
+
+    if args.markdown:
+        from sandbox.docs import level_reference
+
+        print(level_reference(), end="")
+    else:
+        schema = Level.model_json_schema()
+        schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+        print(json.dumps(schema, indent=2))
+    return 0
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    """``skidsteer identify``."""
+    from sandbox.identify import identify_icr
+    from sandbox.level import load_level, validate_level
+
+    if args.level:
+        level = load_level(resolve_level(args.level), args.set or [])
+    else:
+        raw: dict[str, Any] = {
+            "name": "identify",
+            "start": {"x_m": 1.2, "y_m": 1.35},
+            "trajectory": {"kind": "line", "start_m": [1.2, 1.35]},
+        }
+        from sandbox.level import apply_override
+
+        for item in args.set or []:
+            apply_override(raw, item, source="--set")
+        level = validate_level(raw, source="--set")
+    fit = identify_icr(level)
+    data = fit.to_json()
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        d = level.robot.track_gauge_m
+        print(f"ICR identification of {level.robot.name} (track gauge d = {d:.4f} m)")
+        print(f"  y_ICRl = {data['y_icr_left_m']:+.4f} m   (track line at {+d / 2:+.4f} m)")
+        print(f"  y_ICRr = {data['y_icr_right_m']:+.4f} m   (track line at {-d / 2:+.4f} m)")
+        print(f"  x_ICRv = {data['x_icr_v_m']:+.4f} m")
+        print(f"  chi    = {data['chi']:.4f}   (effective gauge / real gauge)")
+    return 0
+
+
+# ------------------------------------------------------------------------------ parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="skidsteer",
+        description="Trajectory tracking on skid-steering robots: a pymunk sandbox.",
+        epilog="exit codes: 0 passed, 1 criteria failed, 2 bad input, 3 run stopped early",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = sub.add_parser(
+        "run",
+        help="run a level headless and write log.csv, summary.json and plots",
+        description="Run a level headless. Writes log.csv, summary.json, trajectory.png and "
+        "errors.png into --out. Exit code 0 when the level's pass criteria hold, 1 when "
+        "they do not, 2 on bad input, 3 when the run stopped early.",
+    )
+    run.add_argument("level", help="a level file, or the name of a shipped level")
+    run.add_argument("--controller", "-c", help="controller name (default: the level's)")
+    run.add_argument(
+        "--param", "-p", action="append", metavar="NAME=VALUE", help="controller parameter"
+    )
+    run.add_argument(
+        "--backend", "-b", default="physics", help="physics (default) or kinematic"
+    )
+    run.add_argument("--seed", type=int, help="random seed (default: the level's)")
+    run.add_argument("--duration", type=float, metavar="S", help="run length [s]")
+    run.add_argument(
+        "--set", action="append", metavar="KEY=VALUE",
+        help="override a level field by dotted path, e.g. robot.com_offset_x_m=0.02",
+    )
+    run.add_argument("--out", "-o", metavar="DIR", help="output folder (default: runs/NAME)")
+    run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    run.add_argument("--quiet", "-q", action="store_true", help="no progress bar or summary")
+    run.set_defaults(func=cmd_run)
+
+    lst = sub.add_parser("list", help="list levels, controllers and backends",
+                         description="List the shipped levels, controllers and backends.")
+    lst.set_defaults(func=cmd_list)
+
+    schema = sub.add_parser(
+        "schema", help="print the level file schema as JSON Schema",
+        description="Print the level schema as JSON Schema (for editors that complete TOML), "
+        "or as the Markdown reference with --markdown.",
+    )
+    schema.add_argument("--markdown", action="store_true", help="print docs/levels.md instead")
+    schema.set_defaults(func=cmd_schema)
+
+    ident = sub.add_parser(
+        "identify",
+        help="fit the ICRs of a level's robot on the physics backend",
+        description="Drive the physics backend through constant wheel-speed manoeuvres "
+        "and fit y_ICRl, y_ICRr, x_ICRv (Martinez et al. 2005) and chi = (y_ICRl - y_ICRr)/d.",
+    )
+    ident.add_argument("level", nargs="?", help="a level file or name (default: the RP6)")
+    ident.add_argument("--set", action="append", metavar="KEY=VALUE",
+                       help="override a level field, e.g. robot.mu_lat=1.2")
+    ident.add_argument("--json", action="store_true", help="print JSON")
+    ident.set_defaults(func=cmd_identify)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: parse, dispatch, turn user errors into one line and exit code 2."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        code: int = args.func(args)
+    except SandboxError as exc:
+        print(f"skidsteer: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # pragma: no cover - `skidsteer schema | head`
+        return 0
+    return code
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
