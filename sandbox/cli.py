@@ -193,6 +193,33 @@ def cmd_identify(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    """``skidsteer compare``."""
+    import shlex
+
+    from controllers import CONTROLLERS
+    from sandbox.compare import compare, write_comparison
+    from sandbox.level import load_level
+
+    paths = [resolve_level(a) for a in args.levels] if args.levels else shipped_levels()
+    levels = [(load_level(p, args.set or []), str(p)) for p in paths]
+    names = [n.strip() for n in args.controllers.split(",") if n.strip()]
+    for name in names:
+        CONTROLLERS.get(name)  # unknown names fail before any run
+    seeds = list(range(args.seeds)) if args.seeds else None
+    runs = compare(levels, names, backend=args.backend, seeds=seeds,
+                   params=_parse_params(args.param or []), progress=not args.quiet)
+    out = Path(args.out)
+    command = "skidsteer compare " + " ".join(shlex.quote(a) for a in sys.argv[2:])
+    write_comparison(runs, out, args.backend, command,
+                     Path(args.junit) if args.junit else None)
+    failed = [r for r in runs if not r.summary["passed"]]
+    if not args.quiet:
+        print((out / "comparison.md").read_text(encoding="utf-8"))
+        print(f"{len(runs) - len(failed)}/{len(runs)} runs passed -> {out}")
+    return 1 if failed else 0
+
+
 # ------------------------------------------------------------------------------ parser
 
 
@@ -242,6 +269,29 @@ def build_parser() -> argparse.ArgumentParser:
     )
     schema.add_argument("--markdown", action="store_true", help="print docs/levels.md instead")
     schema.set_defaults(func=cmd_schema)
+
+    cmp_ = sub.add_parser(
+        "compare",
+        help="run controllers side by side on levels; tables, plots, JUnit",
+        description="Run every level x controller (x seed) and write comparison.md, "
+        "comparison.json and one error-overlay plot per level. Without LEVEL: every shipped "
+        "level. Exit code 1 when any run fails its level's pass criteria.",
+    )
+    cmp_.add_argument("levels", nargs="*", metavar="LEVEL", help="level files or names")
+    cmp_.add_argument("--controllers", "-c", required=True, metavar="A,B,C",
+                      help="comma-separated controller names")
+    cmp_.add_argument("--backend", "-b", default="physics", help="physics (default) or kinematic")
+    cmp_.add_argument("--seeds", type=int, metavar="N",
+                      help="run seeds 0..N-1 (default: each level's own seed)")
+    cmp_.add_argument("--param", "-p", action="append", metavar="NAME=VALUE",
+                      help="a parameter for every controller")
+    cmp_.add_argument("--set", action="append", metavar="KEY=VALUE",
+                      help="override a field of every level")
+    cmp_.add_argument("--out", "-o", default="runs/compare", metavar="DIR",
+                      help="output folder (default: runs/compare)")
+    cmp_.add_argument("--junit", metavar="FILE", help="also write a JUnit XML report")
+    cmp_.add_argument("--quiet", "-q", action="store_true", help="no progress bar or table")
+    cmp_.set_defaults(func=cmd_compare)
 
     ident = sub.add_parser(
         "identify",

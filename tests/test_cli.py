@@ -1,0 +1,107 @@
+"""The command line as a user meets it: exit codes, outputs, one-line errors."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sandbox.cli import main
+from tests.conftest import ROOT
+
+REQUIRED_SUMMARY_KEYS = {
+    "level", "controller", "backend", "seed", "duration_s", "physics_steps", "wall_time_s",
+    "max_position_error_m", "rms_position_error_m", "max_position_error_after_settle_m",
+    "rms_heading_error_rad", "final_position_error_m", "settle_time_s", "passed",
+}
+
+
+def run_cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy", MPLBACKEND="Agg")
+    return subprocess.run([sys.executable, "-m", "sandbox", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_end_to_end_run_writes_every_output(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    proc = run_cli("run", "levels/paper-line.toml", "--backend", "kinematic",
+                   "--duration", "12", "--out", str(out), "--seed", "1")
+    assert proc.returncode in (0, 1), proc.stderr
+    for name in ("log.csv", "summary.json", "trajectory.png", "errors.png"):
+        assert (out / name).stat().st_size > 0, name
+    summary = json.loads((out / "summary.json").read_text())
+    assert REQUIRED_SUMMARY_KEYS <= summary.keys()
+    assert summary["physics_steps"] == 12 * 500
+    assert summary["seed"] == 1
+    assert (proc.returncode == 0) == summary["passed"]
+    header = (out / "log.csv").read_text().splitlines()[0].split(",")
+    for column in ("t", "x", "y", "theta", "x_est", "x_ref", "e1", "e2", "e3", "wl_cmd",
+                   "wr_cmd", "wl", "wr", "u", "v", "r", "driver"):
+        assert column in header
+    assert len((out / "log.csv").read_text().splitlines()) == 1 + 12 * 50
+    assert "position error" in proc.stdout
+
+
+def test_failed_criteria_exit_1(tmp_path: Path) -> None:
+    code = main(["run", "paper-line", "--backend", "kinematic", "--duration", "11", "-q",
+                 "--no-plots", "--out", str(tmp_path),
+                 "--set", "criteria.max_position_error_after_settle_m=1e-9"])
+    assert code == 1
+    assert json.loads((tmp_path / "summary.json").read_text())["passed"] is False
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["run", "no-such-level"], "no such level file or shipped level"),
+        (["run", "paper-line", "--set", "robot.mass_kg=-1"], "robot.mass_kg: Input should be"),
+        (["run", "paper-line", "--set", "robot.masss=1"], "robot.masss: unknown key"),
+        (["run", "paper-line", "--controller", "feedfoward"], "did you mean 'feedforward'"),
+        (["run", "paper-line", "--backend", "physix"], "unknown backend 'physix'"),
+        (["run", "paper-line", "--param", "gain=2"], "parameter 'gain': unknown parameter"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2(args: list[str], expected: str, tmp_path: Path) -> None:
+    proc = run_cli(*args, "--out", str(tmp_path / "o"))
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert expected in lines[0]
+
+
+def test_bad_level_file_names_file_and_key(tmp_path: Path) -> None:
+    level = tmp_path / "broken.toml"
+    level.write_text(
+        (ROOT / "levels" / "paper-line.toml").read_text().replace("speed_mps = 0.08",
+                                                                  "speed_mps = -0.08")
+    )
+    proc = run_cli("run", str(level))
+    assert proc.returncode == 2
+    assert f"{level}: trajectory.speed_mps: Input should be greater than 0" in proc.stderr
+
+
+def test_schema_is_json_schema(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["schema"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    assert schema["title"] == "Level"
+    assert {"robot", "trajectory", "stones", "criteria"} <= schema["properties"].keys()
+    assert schema["additionalProperties"] is False
+
+
+def test_list_shows_levels_controllers_backends(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for word in ("paper-circle", "spline-rocks", "feedforward", "physics", "kinematic"):
+        assert word in out
+
+
+@pytest.mark.parametrize("command", ["run", "list", "schema", "identify"])
+def test_every_subcommand_has_help(command: str) -> None:
+    proc = run_cli(command, "--help")
+    assert proc.returncode == 0
+    assert "usage: skidsteer" in proc.stdout

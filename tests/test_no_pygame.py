@@ -1,0 +1,29 @@
+"""The simulation, runner and controllers never import pygame (STYLE section 1)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from tests.conftest import ROOT
+
+CODE = """
+import sys
+sys.modules["pygame"] = None  # any `import pygame` now raises ImportError
+import controllers, sandbox.sim, sandbox.runner, sandbox.cli, sandbox.backends.physics
+import sandbox.backends.kinematic, sandbox.identify, sandbox.plots
+from controllers import CONTROLLERS, make_controller
+for name in CONTROLLERS:
+    make_controller(name)
+from sandbox.level import load_level
+from sandbox.runner import run_level
+run_level(load_level("levels/paper-line-stones.toml"), duration_s=1.0, plots=False)
+print("ok")
+"""
+
+
+def test_simulation_runs_with_pygame_blocked() -> None:
+    proc = subprocess.run([sys.executable, "-c", CODE], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "ok"
