@@ -18,6 +18,26 @@ CONTROLLERS.add(
     "controllers.feedforward:Feedforward",
     "reference velocities only (u_d, r_d), no feedback: the open-loop baseline",
 )
+CONTROLLERS.add(
+    "smc1",
+    "controllers.smc1:Smc1",
+    "first-strategy sliding mode (unicycle), exact law of ERRATA 2 with gain k0",
+)
+CONTROLLERS.add(
+    "smc1-paper",
+    "controllers.smc1:Smc1Paper",
+    "first-strategy sliding mode with eq. (12) exactly as printed (for reproduction)",
+)
+CONTROLLERS.add(
+    "smc2",
+    "controllers.smc2:Smc2",
+    "second-strategy sliding mode with sway (u, v, r), eq. (13)-(16)",
+)
+CONTROLLERS.add(
+    "kanayama",
+    "controllers.kanayama:Kanayama",
+    "Kanayama et al. 1990 Lyapunov tracking law: the classic unicycle baseline",
+)
 
 
 def make_controller(name: str, params: Mapping[str, Any] | None = None) -> Controller:

@@ -56,7 +56,7 @@ def build_controller(name: str, cls: type[Any], params: Mapping[str, Any]) -> Co
             raise ParameterError(
                 f"controller {name!r}: takes no parameters (got {', '.join(params)})"
             )
-        controller = cls()
+        controller: Controller = cls()
     else:
         try:
             controller = cls(model.model_validate(dict(params)))

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.base import Params
+from controllers import base
 from sandbox.robot import RobotSpec
 from sandbox.types import Observation, TwistCommand, WheelMapping
 
@@ -17,7 +17,7 @@ from sandbox.types import Observation, TwistCommand, WheelMapping
 class Feedforward:
     """Reference velocities only: u = u_d, v = 0, r = r_d (no feedback)."""
 
-    class Params(Params):
+    class Params(base.Params):
         """No tunable parameters."""
 
     def __init__(self, params: Feedforward.Params | None = None) -> None:

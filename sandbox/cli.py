@@ -120,7 +120,8 @@ def print_summary(summary: dict[str, Any], out: Path) -> None:
     ]
     for name, c in summary["criteria"].items():
         value = "n/a" if c["value"] is None else f"{c['value']:.4g}"
-        lines.append(f"  {'ok  ' if c['passed'] else 'FAIL'} {name} = {value} (limit {c['limit']:g})")
+        verdict = "ok  " if c["passed"] else "FAIL"
+        lines.append(f"  {verdict} {name} = {value} (limit {c['limit']:g})")
     lines.append(("PASSED" if summary["passed"] else "FAILED") + f"  -> {out}")
     print("\n".join(lines))
 

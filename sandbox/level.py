@@ -25,7 +25,7 @@ SCHEMA_VERSION = 1
 Point = tuple[float, float]
 
 
-class FieldProblem(ValueError):
+class FieldCheckError(ValueError):
     """A cross-field check failed at ``key`` (a dotted path relative to the model)."""
 
     def __init__(self, key: str, problem: str) -> None:
@@ -224,31 +224,31 @@ class Level(_Model):
     name: str = Field(description="Short name.")
     description: str = Field("", description="One line: what the level tests.")
     seed: int = Field(0, ge=0, description="Default random seed (--seed overrides).")
-    arena: Arena = Field(default_factory=Arena)  # type: ignore[arg-type]
-    robot: RobotSpec = Field(default_factory=RobotSpec)  # type: ignore[arg-type]
+    arena: Arena = Field(default_factory=Arena)
+    robot: RobotSpec = Field(default_factory=RobotSpec)
     start: StartPose = Field(description="The robot's start pose (table [start]).")
     trajectory: TrajectorySpec = Field(
         description='The reference (table [trajectory], chosen by its "kind").'
     )
     stones: list[StoneSpec] = Field(default_factory=list, description="Bumps and rocks.")
-    timing: Timing = Field(default_factory=Timing)  # type: ignore[arg-type]
+    timing: Timing = Field(default_factory=Timing)
     sensor: Sensor = Field(default_factory=Sensor)
     controller: ControllerSection = Field(default_factory=ControllerSection)
-    criteria: Criteria = Field(default_factory=Criteria)  # type: ignore[arg-type]
-    kinematic: Kinematic = Field(default_factory=Kinematic)  # type: ignore[arg-type]
+    criteria: Criteria = Field(default_factory=Criteria)
+    kinematic: Kinematic = Field(default_factory=Kinematic)
 
     @model_validator(mode="after")
     def _check_inside_arena(self) -> Level:
         width, height = self.arena.width_m, self.arena.height_m
         if not (0.0 <= self.start.x_m <= width and 0.0 <= self.start.y_m <= height):
-            raise FieldProblem(
+            raise FieldCheckError(
                 "start",
                 f"({self.start.x_m}, {self.start.y_m}) m lies outside the "
                 f"{width} x {height} m arena",
             )
         for i, stone in enumerate(self.stones):
             if not (0.0 <= stone.x_m <= width and 0.0 <= stone.y_m <= height):
-                raise FieldProblem(
+                raise FieldCheckError(
                     f"stones[{i}]", f"({stone.x_m}, {stone.y_m}) m lies outside the arena"
                 )
         return self
@@ -310,7 +310,7 @@ def level_error_from_validation(exc: ValidationError, source: str) -> LevelError
     elif first["type"] == "value_error":
         cause = first.get("ctx", {}).get("error")
         message = str(cause) if cause is not None else message.removeprefix("Value error, ")
-        if isinstance(cause, FieldProblem):
+        if isinstance(cause, FieldCheckError):
             loc = f"{loc}.{cause.key}" if loc else cause.key
     elif "input" in first and not isinstance(first["input"], dict):
         message = f"{message} (got {first['input']!r})"

@@ -95,7 +95,11 @@ def check_criteria(metrics: dict[str, Any], criteria: Criteria) -> list[Criterio
             criteria.max_position_error_after_settle_m,
             metrics["max_position_error_after_settle_m"],
         ),
-        ("rms_position_error_m", criteria.max_rms_position_error_m, metrics["rms_position_error_m"]),
+        (
+            "rms_position_error_m",
+            criteria.max_rms_position_error_m,
+            metrics["rms_position_error_m"],
+        ),
         (
             "max_heading_error_after_settle_deg",
             criteria.max_heading_error_after_settle_deg,

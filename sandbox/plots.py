@@ -1,5 +1,8 @@
-"""Plots of a run: the path in the arena (like the paper's Figs. 5-13) and the errors
-over time (like Figs. 14-15). Headless (the Agg backend); matplotlib only."""
+"""Plots of a run: the path in the arena and the errors over time.
+
+The path plot is like the paper's Figs. 5-13, the error plot like Figs. 14-15.
+Headless (the Agg backend); matplotlib only.
+"""
 
 from __future__ import annotations
 
@@ -10,13 +13,13 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
+import matplotlib.pyplot as plt
+from matplotlib.axes import Axes
+from matplotlib.patches import Circle, Polygon, Rectangle
 
-from sandbox.level import Bump, Level, Rock  # noqa: E402
-from sandbox.sim import Simulation  # noqa: E402
-from sandbox.types import Pose  # noqa: E402
+from sandbox.level import Bump, Level, Rock
+from sandbox.sim import Simulation
+from sandbox.types import Pose
 
 
 def draw_arena(ax: Axes, level: Level, rocks_now: list[Pose] | None = None) -> None:

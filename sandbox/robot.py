@@ -73,7 +73,9 @@ class RobotSpec(BaseModel):
     max_wheel_speed_radps: float = Field(
         10.0,
         gt=0,
-        description="Wheel speed saturation W_max [rad/s] (10 rad/s x 25 mm = 0.25 m/s). Assumption.",
+        description=(
+            "Wheel speed saturation W_max [rad/s] (10 rad/s x 25 mm = 0.25 m/s). Assumption."
+        ),
     )
     wheel_time_constant_s: float = Field(
         0.08,
@@ -102,7 +104,7 @@ class RobotSpec(BaseModel):
 
     @property
     def half_gauge_m(self) -> float:
-        """c = d / 2 [m]."""
+        """C = d / 2 [m]."""
         return 0.5 * self.track_gauge_m
 
     @property

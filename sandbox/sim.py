@@ -78,7 +78,7 @@ def command_to_wheels(command: Command, level: Level) -> WheelSpeeds:
         CommandError: the command has the wrong type or a non-finite value.
     """
     if isinstance(command, TwistCommand):
-        values = (command.u, command.v, command.r)
+        values: tuple[float, ...] = (command.u, command.v, command.r)
         wheels = None
     elif isinstance(command, WheelSpeeds):
         values = (command.left, command.right)

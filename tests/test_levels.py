@@ -96,10 +96,10 @@ def test_override_errors() -> None:
     raw = merge(BASE_LEVEL, {"stones": []})
     with pytest.raises(LevelError, match="KEY=VALUE"):
         apply_override(raw, "robot.mass_kg")
-    with pytest.raises(LevelError, match="stones.3: expected an index below 0"):
+    with pytest.raises(LevelError, match=r"stones\.3: expected an index below 0"):
         apply_override(raw, "stones.3.x_m=1")
     apply_override(raw, "robot.mass_kgg=1")
-    with pytest.raises(LevelError, match="robot.mass_kgg: unknown key"):
+    with pytest.raises(LevelError, match=r"robot\.mass_kgg: unknown key"):
         validate_level(raw)
 
 

@@ -81,7 +81,9 @@ class _Raises:
         return WheelSpeeds(1.0, 1.0)
 
 
-@pytest.mark.parametrize(("controller", "message"), [(_Faulty(), "non-finite"), (_Raises(), "boom")])
+@pytest.mark.parametrize(
+    ("controller", "message"), [(_Faulty(), "non-finite"), (_Raises(), "boom")]
+)
 def test_run_failing_midway_keeps_log_and_summary(controller: object, message: str,
                                                   tmp_path: Path) -> None:
     level = validate_level(BASE_LEVEL)
