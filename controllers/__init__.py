@@ -38,11 +38,39 @@ CONTROLLERS.add(
     "controllers.kanayama:Kanayama",
     "Kanayama et al. 1990 Lyapunov tracking law: the classic unicycle baseline",
 )
+CONTROLLERS.add(
+    "icr-smc",
+    "controllers.icr:IcrSmc",
+    "first-strategy SMC on the unicycle point x_ICRv, identified-ICR wheel mapping, lag lead",
+)
 
 
 def make_controller(name: str, params: Mapping[str, Any] | None = None) -> Controller:
-    """Build the controller registered as ``name`` with ``params``."""
-    return build_controller(name, CONTROLLERS.get(name), params or {})
+    """Build the controller ``name`` names with ``params``.
+
+    ``name`` is a registered name, an installed plug-in (entry-point group
+    ``skidsteer.controllers``), ``path/to/file.py:ClassName`` or
+    ``package.module:ClassName`` (``sandbox.plugins``).
+
+    Raises:
+        UnknownNameError: an unknown plain name (with a "did you mean").
+        PluginError: the file, module or class is missing or does not fit the interface,
+            or constructing it raised.
+        ParameterError: a parameter is unknown, has the wrong type or is out of range.
+    """
+    from sandbox.errors import SandboxError
+    from sandbox.plugins import PluginError, resolve_controller
+
+    cls = resolve_controller(name)
+    try:
+        return build_controller(name, cls, params or {})
+    except SandboxError:
+        raise
+    except Exception as exc:  # a user's constructor may raise anything
+        raise PluginError(
+            f"controller {name!r}: constructing {cls.__name__} failed: "
+            f"{type(exc).__name__}: {exc}"
+        ) from None
 
 
 __all__ = ["CONTROLLERS", "Controller", "Params", "controller_params", "make_controller"]

@@ -105,6 +105,37 @@ _MAPPING_DESCRIPTION = (
 )
 
 
+class Smc1Gains(base.Params):
+    """Gains of the first-strategy sliding-mode controller (eq. 7-8 with k0)."""
+
+    k0: float = Field(
+        40.0,
+        gt=0,
+        description=(
+            "Lateral gain in s2 = e3 + atan(k0 u_d e2) [s/m^2]; the lateral time "
+            "constant is about 1 / (k0 u_d^2). The paper is k0 = 1."
+        ),
+    )
+    k1: float = Field(0.5, ge=0, description="Proportional gain on s1 = e1 [1/s].")
+    k2: float = Field(1.0, ge=0, description="Proportional gain on s2 [1/s].")
+    q1: float = Field(0.02, ge=0, description="Switching gain on s1 [m/s].")
+    q2: float = Field(0.1, ge=0, description="Switching gain on s2 [rad/s].")
+    phi1: float = Field(0.02, gt=0, description="Boundary-layer half-width for s1 [m].")
+    phi2: float = Field(0.1, gt=0, description="Boundary-layer half-width for s2 [rad].")
+    denominator_floor: float = Field(
+        0.2,
+        gt=0,
+        le=1,
+        description=(
+            "Band |D - k0 u_d e1| < floor in which the yaw law's division is replaced "
+            "by a bounded continuous one [-]."
+        ),
+    )
+    wrap_heading: bool = Field(
+        True, description="Wrap e3 = theta - theta_d to [-pi, pi) (turn the short way)."
+    )
+
+
 class Smc1:
     """First strategy with the exact control law (ERRATA section 2), k0 and a boundary layer.
 
@@ -135,35 +166,9 @@ class Smc1:
       :func:`guarded_inverse` (at most 5x amplification, continuous, 0 at the singularity).
     """
 
-    class Params(base.Params):
-        """Gains of the first-strategy sliding-mode controller."""
+    class Params(Smc1Gains):
+        """The gains and the wheel mapping of the returned twist."""
 
-        k0: float = Field(
-            40.0,
-            gt=0,
-            description=(
-                "Lateral gain in s2 = e3 + atan(k0 u_d e2) [s/m^2]; the lateral time "
-                "constant is about 1 / (k0 u_d^2). The paper is k0 = 1."
-            ),
-        )
-        k1: float = Field(0.5, ge=0, description="Proportional gain on s1 = e1 [1/s].")
-        k2: float = Field(1.0, ge=0, description="Proportional gain on s2 [1/s].")
-        q1: float = Field(0.02, ge=0, description="Switching gain on s1 [m/s].")
-        q2: float = Field(0.1, ge=0, description="Switching gain on s2 [rad/s].")
-        phi1: float = Field(0.02, gt=0, description="Boundary-layer half-width for s1 [m].")
-        phi2: float = Field(0.1, gt=0, description="Boundary-layer half-width for s2 [rad].")
-        denominator_floor: float = Field(
-            0.2,
-            gt=0,
-            le=1,
-            description=(
-                "Band |D - k0 u_d e1| < floor in which the yaw law's division is replaced "
-                "by a bounded continuous one [-]."
-            ),
-        )
-        wrap_heading: bool = Field(
-            True, description="Wrap e3 = theta - theta_d to [-pi, pi) (turn the short way)."
-        )
         mapping: WheelMapping = Field(WheelMapping.SIGNED, description=_MAPPING_DESCRIPTION)
 
     def __init__(self, params: Smc1.Params | None = None) -> None:
