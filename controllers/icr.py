@@ -42,7 +42,6 @@ import math
 import numpy as np
 from pydantic import Field
 
-from controllers import base
 from controllers.smc1 import Smc1, Smc1Gains
 from sandbox.drive import saturate
 from sandbox.robot import RobotSpec
