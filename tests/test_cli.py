@@ -34,7 +34,7 @@ def test_end_to_end_run_writes_every_output(tmp_path: Path) -> None:
     for name in ("log.csv", "summary.json", "trajectory.png", "errors.png"):
         assert (out / name).stat().st_size > 0, name
     summary = json.loads((out / "summary.json").read_text())
-    assert REQUIRED_SUMMARY_KEYS <= summary.keys()
+    assert summary.keys() >= REQUIRED_SUMMARY_KEYS
     assert summary["physics_steps"] == 12 * 500
     assert summary["seed"] == 1
     assert (proc.returncode == 0) == summary["passed"]
@@ -47,11 +47,14 @@ def test_end_to_end_run_writes_every_output(tmp_path: Path) -> None:
 
 
 def test_failed_criteria_exit_1(tmp_path: Path) -> None:
+    """Feedforward lags the line by u_d * tau (the wheel loop): 8 cm/s x 80 ms = 6.4 mm."""
     code = main(["run", "paper-line", "--backend", "kinematic", "--duration", "11", "-q",
-                 "--no-plots", "--out", str(tmp_path),
-                 "--set", "criteria.max_position_error_after_settle_m=1e-9"])
+                 "--controller", "feedforward", "--no-plots", "--out", str(tmp_path),
+                 "--set", "criteria.max_position_error_after_settle_m=0.005"])
     assert code == 1
-    assert json.loads((tmp_path / "summary.json").read_text())["passed"] is False
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["passed"] is False
+    assert summary["max_position_error_after_settle_m"] == pytest.approx(0.08 * 0.08, rel=0.02)
 
 
 @pytest.mark.parametrize(
