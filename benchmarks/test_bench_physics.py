@@ -1,0 +1,161 @@
+"""Speed of the physics backend against a bare pymunk loop on the same space.
+
+Run with ``pytest benchmarks/ --benchmark-only``. The bare loop is the floor: the same
+body, walls and stones, the body state read once per step (position, velocity, angle,
+angular velocity), one force and one torque set, ``space.step``. The goal is a backend
+step of at most 2.4 bare steps, and >= 100,000 steps/s with a 50 Hz controller and
+logging on top (the ``runner`` case).
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+from sandbox.backends.physics import PhysicsBackend
+from sandbox.level import Level, validate_level
+from sandbox.types import Pose, WheelSpeeds
+
+STEPS = 5000
+"""Physics steps per benchmark round (10 s at 500 Hz)."""
+
+ROUNDS = 30
+
+
+def bench_level() -> Level:
+    """The RP6 (8 contact points) in the walled testbed with stones off its circle."""
+    return validate_level(
+        {
+            "name": "bench",
+            "start": {"x_m": 1.2, "y_m": 1.0},
+            "trajectory": {"kind": "line", "start_m": [0.0, 0.0]},
+            "stones": [
+                {"kind": "bump", "x_m": 0.3, "y_m": 0.3},
+                {"kind": "rock", "x_m": 2.1, "y_m": 0.3},
+                {"kind": "rock", "x_m": 0.3, "y_m": 2.4, "mass_kg": 0.2},
+            ],
+        }
+    )
+
+
+@pytest.fixture
+def backend() -> PhysicsBackend:
+    backend = PhysicsBackend(bench_level(), np.random.default_rng(0))
+    assert backend.spec.contacts_per_track == 4
+    return backend
+
+
+def start(backend: PhysicsBackend) -> None:
+    backend.reset(Pose(*bench_level().start_pose_rad))
+
+
+def bare_setup(backend: PhysicsBackend) -> None:
+    start(backend)
+    body = backend._body
+    body.velocity = (0.2, 0.0)
+    body.angular_velocity = 0.4
+
+
+def bare_loop(backend: PhysicsBackend) -> None:
+    """The floor: read the state once, set one force and one torque, step."""
+    body, step, dt = backend._body, backend._space.step, backend.dt
+    mass = body.mass
+    for _ in range(STEPS):
+        _position = body.position
+        vx, vy = body.velocity
+        _angle = body.angle
+        w = body.angular_velocity
+        body.force = (-mass * w * vy, mass * w * vx)  # centripetal: drive a circle
+        body.torque = 0.0
+        step(dt)
+
+
+def test_bare_pymunk_loop(benchmark: Any, backend: PhysicsBackend, record_steps: Any) -> None:
+    benchmark.pedantic(
+        bare_loop,
+        args=(backend,),
+        setup=lambda: bare_setup(backend),
+        rounds=ROUNDS,
+        warmup_rounds=2,
+        iterations=1,
+    )
+    assert backend.contacts == 0
+    record_steps("bare", benchmark, STEPS)
+
+
+def test_backend_advance(benchmark: Any, backend: PhysicsBackend, record_steps: Any) -> None:
+    command = WheelSpeeds(8.0, 10.0)
+    benchmark.pedantic(
+        backend.advance,
+        args=(command, STEPS),
+        setup=lambda: start(backend),
+        rounds=ROUNDS,
+        warmup_rounds=2,
+        iterations=1,
+    )
+    assert backend.contacts == 0 and backend.physics_steps == STEPS
+    record_steps("advance", benchmark, STEPS)
+
+
+def test_backend_with_controller_and_logging(
+    benchmark: Any, backend: PhysicsBackend, record_steps: Any
+) -> None:
+    substeps = 10  # 50 Hz control at 500 Hz physics
+    log: list[tuple[float, float, float, float]] = []
+
+    def run() -> None:
+        log.clear()
+        command = WheelSpeeds(8.0, 10.0)
+        for _ in range(STEPS // substeps):
+            backend.advance(command, substeps)
+            state = backend.state()
+            # A cheap unicycle-style controller and one log row.
+            heading_error = math.sin(0.4 * state.t - state.pose.theta)
+            command = WheelSpeeds(8.0 - 0.5 * heading_error, 10.0 + 0.5 * heading_error)
+            log.append((state.t, state.pose.x, state.pose.y, state.pose.theta))
+
+    benchmark.pedantic(run, setup=lambda: start(backend), rounds=ROUNDS, warmup_rounds=2)
+    assert len(log) == STEPS // substeps and backend.contacts == 0
+    record_steps("runner", benchmark, STEPS)
+
+
+def test_one_physics_step(benchmark: Any, backend: PhysicsBackend, record_steps: Any) -> None:
+    command = WheelSpeeds(8.0, 10.0)
+    backend.advance(command, 100)
+    benchmark(backend.advance, command, 1)
+    record_steps("single step", benchmark, 1)
+
+
+def test_ratio_interleaved(
+    benchmark: Any, backend: PhysicsBackend, results: dict[str, float]
+) -> None:
+    """Bare and backend rounds alternate, so that load changes on the machine hit both."""
+    command = WheelSpeeds(8.0, 10.0)
+    times: dict[str, list[float]] = {"bare": [], "backend": []}
+
+    def timed(name: str, setup: Callable[[], None], run: Callable[[], None]) -> None:
+        setup()
+        t0 = time.perf_counter()
+        run()
+        times[name].append(time.perf_counter() - t0)
+
+    def pair() -> None:
+        timed("bare", lambda: bare_setup(backend), lambda: bare_loop(backend))
+        timed("backend", lambda: start(backend), lambda: backend.advance(command, STEPS))
+
+    benchmark.pedantic(pair, rounds=ROUNDS, warmup_rounds=2, iterations=1)
+    bare = statistics.median(times["bare"][2:])
+    advance = statistics.median(times["backend"][2:])
+    ratio = advance / bare
+    benchmark.extra_info.update(
+        bare_steps_per_s=STEPS / bare, backend_steps_per_s=STEPS / advance, ratio=ratio
+    )
+    results["bare, alt."] = STEPS / bare
+    results["advance, alt."] = STEPS / advance
+    assert ratio > 0.0
