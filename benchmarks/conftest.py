@@ -36,9 +36,12 @@ def pytest_terminal_summary(terminalreporter: Any) -> None:
     terminalreporter.section("physics steps per second (medians)")
     for name, rate in RESULTS.items():
         write(f"{name:>12}: {rate:12,.0f} steps/s")
-    pairs = [("bare", "advance"), ("bare", "runner"), ("bare, alt.", "advance, alt.")]
+    pairs = [("bare", "advance"), ("bare", "runner"), ("bare, alt.", "advance, alt."),
+             ("bare", "run smc1"), ("bare", "run icr-smc")]
     for bare, name in pairs:
         if bare in RESULTS and name in RESULTS:
             write(f"{bare} / {name}: {RESULTS[bare] / RESULTS[name]:.2f} (goal <= 2.4)")
-    if "runner" in RESULTS:
-        write(f"runner goal >= 100,000 steps/s: {'met' if RESULTS['runner'] >= 1e5 else 'MISSED'}")
+    for name in ("runner", "run smc1", "run icr-smc"):
+        if name in RESULTS:
+            verdict = "met" if RESULTS[name] >= 1e5 else "MISSED"
+            write(f"{name} goal >= 100,000 steps/s: {verdict}")

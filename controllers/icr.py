@@ -35,7 +35,6 @@ deterministic, and its result is memoised per spec.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 
@@ -45,7 +44,7 @@ from pydantic import Field
 from controllers.smc1 import Smc1, Smc1Gains
 from sandbox.drive import saturate
 from sandbox.robot import RobotSpec
-from sandbox.types import Observation, Pose, WheelSpeeds
+from sandbox.types import Observation, TrackingError, WheelSpeeds, wrap_angle
 
 
 @functools.lru_cache(maxsize=16)
@@ -128,25 +127,22 @@ class IcrSmc:
     def control(self, obs: Observation) -> WheelSpeeds:
         """Exact first-strategy law on the unicycle point, ICR mapping, lag lead."""
         y_left, y_right, x_v = self._icr
-        pose = obs.pose
-        point = Pose(
-            pose.x + x_v * math.cos(pose.theta), pose.y + x_v * math.sin(pose.theta), pose.theta
-        )
-        ref = obs.reference
-        shifted = dataclasses.replace(
-            ref, x=ref.x + x_v * math.cos(ref.theta), y=ref.y + x_v * math.sin(ref.theta)
-        )
-        twist = self._law.control(
-            Observation(obs.t, obs.dt, point, shifted, obs.wheel_speeds, obs.pose_fresh)
-        )
         p = self.params
-        e1 = (point.x - shifted.x) * math.cos(pose.theta) + (point.y - shifted.y) * math.sin(
-            pose.theta
+        pose, ref = obs.pose, obs.reference
+        co, si = math.cos(pose.theta), math.sin(pose.theta)
+        # Error of the unicycle point P (x_ICRv ahead of the pose point) relative to the
+        # reference point shifted by x_ICRv along the reference heading, eq. (6).
+        dx = pose.x + x_v * co - ref.x - x_v * math.cos(ref.theta)
+        dy = pose.y + x_v * si - ref.y - x_v * math.sin(ref.theta)
+        e3 = pose.theta - ref.theta
+        err = TrackingError(
+            dx * co + dy * si, -dx * si + dy * co, wrap_angle(e3) if p.wrap_heading else e3
         )
+        u, r = self._law.law(err, ref)
         if p.ki1 > 0.0:
             limit = p.integral_limit / p.ki1
-            self._integral = max(-limit, min(limit, self._integral + e1 * obs.dt))
-        u, r = twist.u - p.ki1 * self._integral, twist.r
+            self._integral = max(-limit, min(limit, self._integral + err.e1 * obs.dt))
+            u -= p.ki1 * self._integral
         wanted = saturate(
             WheelSpeeds((u - y_left * r) / self._radius, (u - y_right * r) / self._radius),
             self._max_w,

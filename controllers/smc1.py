@@ -47,7 +47,14 @@ from pydantic import Field
 
 from controllers import base
 from sandbox.robot import RobotSpec
-from sandbox.types import Observation, TrackingError, TwistCommand, WheelMapping, wrap_angle
+from sandbox.types import (
+    Observation,
+    ReferenceSample,
+    TrackingError,
+    TwistCommand,
+    WheelMapping,
+    wrap_angle,
+)
 
 
 def sat(x: float) -> float:
@@ -183,9 +190,12 @@ class Smc1:
 
     def control(self, obs: Observation) -> TwistCommand:
         """Apply the exact law (ERRATA section 2, k0-generalised): r first, then u."""
+        u, r = self.law(tracking_error(obs, self.params.wrap_heading), obs.reference)
+        return TwistCommand(u, 0.0, r, self.params.mapping)
+
+    def law(self, err: TrackingError, ref: ReferenceSample) -> tuple[float, float]:
+        """The exact law for the errors ``err``: (u [m/s], r [rad/s])."""
         p = self.params
-        ref = obs.reference
-        err = tracking_error(obs, p.wrap_heading)
         e1, e2, e3 = err.e1, err.e2, err.e3
         u_d = ref.u_d
         s1, s2 = self.surfaces(err, u_d)
@@ -196,7 +206,7 @@ class Smc1:
         numerator = big_d * (ref.r_d + w2) - p.k0 * (e2 * ref.du_d + u_d * u_d * math.sin(e3))
         r = numerator * guarded_inverse(big_d - p.k0 * u_d * e1, p.denominator_floor)
         u = u_d * math.cos(e3) - r * e2 + w1  # eq. (12), first line
-        return TwistCommand(u, 0.0, r, p.mapping)
+        return u, r
 
 
 class Smc1Paper:
