@@ -109,7 +109,10 @@ def comparison_markdown(runs: Sequence[CompareRun], backend: str, command: str) 
             lines.append(f"Means over seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} runs each); "
                          "'passed' counts the runs that passed.")
             lines.append("")
-        header = ["controller", *(label for _, label, _ in TABLE_COLUMNS), "passed"]
+        header = ["controller", *(label for _, label, _ in TABLE_COLUMNS)]
+        if len(seeds) > 1:
+            header.append("worst max err after settle [cm]")
+        header.append("passed")
         lines.append("| " + " | ".join(header) + " |")
         lines.append("|" + "---|" * len(header))
         for name in dict.fromkeys(r.controller for r in level_runs):
@@ -117,6 +120,9 @@ def comparison_markdown(runs: Sequence[CompareRun], backend: str, command: str) 
             cells = [name]
             for key, _, scale in TABLE_COLUMNS:
                 cells.append(_fmt(_mean([r.summary.get(key) for r in mine]), scale))
+            if len(seeds) > 1:
+                worst = [r.summary.get("max_position_error_after_settle_m") for r in mine]
+                cells.append(_fmt(None if None in worst else max(worst), 100.0))
             passed = sum(bool(r.summary["passed"]) for r in mine)
             cells.append(f"{passed}/{len(mine)}" if len(mine) > 1 else ("yes" if passed else "NO"))
             lines.append("| " + " | ".join(cells) + " |")
