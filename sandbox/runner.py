@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from controllers import Controller, controller_params, make_controller
+from sandbox.errors import LevelError
 from sandbox.level import Level
 from sandbox.metrics import check_criteria, tracking_metrics
 from sandbox.sim import Simulation
@@ -100,7 +101,12 @@ def run_level(
     else:
         name = type(controller).__name__
         ctrl = controller
-    sim = Simulation(level, backend=backend, seed=seed, duration_s=duration_s)
+    try:
+        sim = Simulation(level, backend=backend, seed=seed, duration_s=duration_s)
+    except LevelError as exc:  # a backend's check of the level: name the level's file
+        if exc.source == "<level>" and level_file:
+            raise LevelError(level_file, exc.key, exc.problem) from None
+        raise
     ctrl.reset(level.robot, sim.rng.controller)
 
     error: str | None = None

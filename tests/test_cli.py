@@ -77,6 +77,23 @@ def test_bad_input_is_one_line_exit_2(args: list[str], expected: str, tmp_path: 
     assert expected in lines[0]
 
 
+def test_unstable_friction_names_the_level_file() -> None:
+    proc = run_cli("run", "levels/paper-line.toml", "--set", "robot.slip_epsilon_mps=0.001")
+    assert proc.returncode == 2
+    assert proc.stderr.startswith(
+        "skidsteer: error: levels/paper-line.toml: robot.slip_epsilon_mps: ")
+    assert "raise robot.slip_epsilon_mps to at least" in proc.stderr
+
+
+def test_identify_prints_the_icrs(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["identify", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert {"y_icr_left_m", "y_icr_right_m", "x_icr_v_m", "chi"} <= data.keys()
+    assert data["y_icr_left_m"] > 0.0475 and data["y_icr_right_m"] < -0.0475  # outside
+    assert data["chi"] == pytest.approx(
+        (data["y_icr_left_m"] - data["y_icr_right_m"]) / 0.095)
+
+
 def test_bad_level_file_names_file_and_key(tmp_path: Path) -> None:
     level = tmp_path / "broken.toml"
     level.write_text(
