@@ -8,6 +8,7 @@ backend, track slip makes it drift (the effective gauge is chi d, not d).
 from __future__ import annotations
 
 import numpy as np
+from pydantic import Field
 
 from controllers import base
 from sandbox.robot import RobotSpec
@@ -18,7 +19,12 @@ class Feedforward:
     """Reference velocities only: u = u_d, v = 0, r = r_d (no feedback)."""
 
     class Params(base.Params):
-        """No tunable parameters."""
+        """The wheel mapping only: there are no gains."""
+
+        mapping: WheelMapping = Field(
+            WheelMapping.SIGNED,
+            description="Wheel mapping: 'signed' (U = u) or 'paper' (eq. 18, U = |u|).",
+        )
 
     def __init__(self, params: Feedforward.Params | None = None) -> None:
         self.params = params or Feedforward.Params()
@@ -29,4 +35,4 @@ class Feedforward:
     def control(self, obs: Observation) -> TwistCommand:
         """U = u_d, r = r_d, mapped by eq. (19)."""
         ref = obs.reference
-        return TwistCommand(ref.u_d, 0.0, ref.r_d, WheelMapping.SIGNED)
+        return TwistCommand(ref.u_d, 0.0, ref.r_d, self.params.mapping)
