@@ -305,6 +305,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="override a level field, e.g. robot.mu_lat=1.2")
     ident.add_argument("--json", action="store_true", help="print JSON")
     ident.set_defaults(func=cmd_identify)
+
+    from sandbox.play import add_play_commands  # neither pygame nor the simulation yet
+
+    add_play_commands(sub)
     return parser
 
 

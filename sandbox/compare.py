@@ -122,7 +122,8 @@ def comparison_markdown(runs: Sequence[CompareRun], backend: str, command: str) 
                 cells.append(_fmt(_mean([r.summary.get(key) for r in mine]), scale))
             if len(seeds) > 1:
                 worst = [r.summary.get("max_position_error_after_settle_m") for r in mine]
-                cells.append(_fmt(None if None in worst else max(worst), 100.0))
+                known = [float(w) for w in worst if w is not None]
+                cells.append(_fmt(max(known) if len(known) == len(worst) else None, 100.0))
             passed = sum(bool(r.summary["passed"]) for r in mine)
             cells.append(f"{passed}/{len(mine)}" if len(mine) > 1 else ("yes" if passed else "NO"))
             lines.append("| " + " | ".join(cells) + " |")
