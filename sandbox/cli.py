@@ -87,9 +87,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         plots=not args.no_plots,
         progress=not args.quiet,
         level_file=str(path),
+        video=Path(args.video) if args.video else None,
     )
     if not args.quiet:
         print_summary(result.summary, out)
+        if args.video:
+            print(f"video -> {args.video}")
     if result.summary.get("error"):
         print(f"skidsteer: error: {result.summary['error']}", file=sys.stderr)
     return result.exit_code
@@ -165,21 +168,8 @@ def cmd_schema(args: argparse.Namespace) -> int:
 def cmd_identify(args: argparse.Namespace) -> int:
     """``skidsteer identify``."""
     from sandbox.identify import identify_icr
-    from sandbox.level import load_level, validate_level
 
-    if args.level:
-        level = load_level(resolve_level(args.level), args.set or [])
-    else:
-        raw: dict[str, Any] = {
-            "name": "identify",
-            "start": {"x_m": 1.2, "y_m": 1.35},
-            "trajectory": {"kind": "line", "start_m": [1.2, 1.35]},
-        }
-        from sandbox.level import apply_override
-
-        for item in args.set or []:
-            apply_override(raw, item, source="--set")
-        level = validate_level(raw, source="--set")
+    level, _ = _level_or_default(args.level, args.set or [])
     fit = identify_icr(level)
     data = fit.to_json()
     if args.json:
@@ -221,6 +211,66 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def _level_or_default(arg: str | None, overrides: Sequence[str]) -> tuple[Any, str]:
+    from sandbox.level import apply_override, load_level, validate_level
+
+    if arg:
+        path = resolve_level(arg)
+        return load_level(path, overrides), str(path)
+    raw: dict[str, Any] = {
+        "name": "default",
+        "start": {"x_m": 1.2, "y_m": 1.35},
+        "trajectory": {"kind": "line", "start_m": [1.2, 1.35]},
+    }
+    for item in overrides:
+        apply_override(raw, item, source="--set")
+    return validate_level(raw, source="--set"), "--set"
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    """``skidsteer calibrate``."""
+    import numpy as np
+
+    from sandbox.vision.calibration import calibrate
+
+    level, _ = _level_or_default(args.level, args.set or [])
+    camera = level.sensor.camera
+    fit = calibrate(camera, np.random.default_rng(args.seed), args.views, arena=level.arena)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fit.save(out)
+    k = fit.camera_matrix
+    print(f"calibrated from {fit.n_views} rendered checkerboard views; "
+          f"reprojection RMS {fit.rms_px:.3f} px")
+    print(f"  {'':>6} {'model':>10} {'recovered':>10}")
+    for name, true, found in (
+        ("fx", camera.focal_px, k[0][0]), ("fy", camera.focal_px, k[1][1]),
+        ("cx", camera.principal_x_px or (camera.width_px - 1) / 2, k[0][2]),
+        ("cy", camera.principal_y_px or (camera.height_px - 1) / 2, k[1][2]),
+        *zip(("k1", "k2", "p1", "p2", "k3"), camera.distortion, fit.dist_coeffs, strict=True),
+    ):
+        print(f"  {name:>6} {true:>10.5g} {found:>10.5g}")
+    print(f"-> {out}  (reference it from a level: [sensor.camera] calibration = \"{out}\")")
+    return 0
+
+
+def cmd_frames(args: argparse.Namespace) -> int:
+    """``skidsteer frames``."""
+    from sandbox.level import load_level
+    from sandbox.runner import run_level
+
+    path = resolve_level(args.level)
+    level = load_level(path, args.set or [])
+    out = Path(args.out)
+    result = run_level(level, controller=args.controller, backend=args.backend, seed=args.seed,
+                       duration_s=args.duration, plots=False, progress=not args.quiet,
+                       level_file=str(path), frames_dir=out)
+    frames = len(list(out.glob("frame_*.png")))
+    print(f"{frames} frames ({level.sensor.camera.width_px} x {level.sensor.camera.height_px} "
+          f"px, {level.sensor.camera.fps:g} fps) and frames.csv -> {out}")
+    return 3 if result.summary.get("error") else 0
+
+
 # ------------------------------------------------------------------------------ parser
 
 
@@ -256,6 +306,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--out", "-o", metavar="DIR", help="output folder (default: runs/NAME)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    run.add_argument("--video", metavar="FILE", help="record the overhead camera's view "
+                     "(.mp4 or .gif), with the reference and the path drawn")
     run.add_argument("--quiet", "-q", action="store_true", help="no progress bar or summary")
     run.set_defaults(func=cmd_run)
 
@@ -305,6 +357,39 @@ def build_parser() -> argparse.ArgumentParser:
                        help="override a level field, e.g. robot.mu_lat=1.2")
     ident.add_argument("--json", action="store_true", help="print JSON")
     ident.set_defaults(func=cmd_identify)
+
+    cal = sub.add_parser(
+        "calibrate",
+        help="calibrate a level's overhead camera from rendered checkerboards",
+        description="Render checkerboard views through the level's camera model "
+        "([sensor.camera]), run OpenCV's calibration, and save a calibration file that a "
+        "level can reference ([sensor.camera] calibration = FILE).",
+    )
+    cal.add_argument("level", nargs="?", help="a level file or name (default: the default camera)")
+    cal.add_argument("--out", "-o", default="calibration.json", metavar="FILE",
+                     help="calibration file to write (default: calibration.json)")
+    cal.add_argument("--views", type=int, default=16, help="held board views (default 16)")
+    cal.add_argument("--seed", type=int, default=0, help="seed of the board poses and noise")
+    cal.add_argument("--set", action="append", metavar="KEY=VALUE",
+                     help="override a level field, e.g. sensor.camera.distortion=[-0.3,0.1,0,0,0]")
+    cal.set_defaults(func=cmd_calibrate)
+
+    frm = sub.add_parser(
+        "frames",
+        help="write the overhead camera's frames of a run as PNGs with the true poses",
+        description="Run a level headless and write every frame of its overhead camera as "
+        "a PNG, with frames.csv giving the true pose at each frame time (for developing "
+        "vision code).",
+    )
+    frm.add_argument("level", help="a level file, or the name of a shipped level")
+    frm.add_argument("--out", "-o", required=True, metavar="DIR", help="output folder")
+    frm.add_argument("--controller", "-c", help="controller name (default: the level's)")
+    frm.add_argument("--backend", "-b", default="physics", help="physics (default) or kinematic")
+    frm.add_argument("--seed", type=int, help="random seed (default: the level's)")
+    frm.add_argument("--duration", type=float, metavar="S", help="run length [s]")
+    frm.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a field")
+    frm.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    frm.set_defaults(func=cmd_frames)
 
     from sandbox.play import add_play_commands  # neither pygame nor the simulation yet
 

@@ -17,6 +17,7 @@ from pydantic_core import PydanticUndefined
 
 from sandbox import level as lv
 from sandbox.robot import RobotSpec
+from sandbox.vision.spec import CameraSpec
 
 SECTIONS: tuple[tuple[str, type[BaseModel], str], ...] = (
     ("(top level)", lv.Level, ""),
@@ -31,6 +32,7 @@ SECTIONS: tuple[tuple[str, type[BaseModel], str], ...] = (
     ("[[stones]] kind = \"rock\"", lv.Rock, ""),
     ("[timing]", lv.Timing, ""),
     ("[sensor]", lv.Sensor, ""),
+    ("[sensor.camera]", CameraSpec, ""),
     ("[controller]", lv.ControllerSection, ""),
     ("[criteria]", lv.Criteria, ""),
     ("[kinematic]", lv.Kinematic, ""),

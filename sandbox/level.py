@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from sandbox.errors import LevelError
 from sandbox.robot import RobotSpec
+from sandbox.vision.spec import CameraSpec
 
 SCHEMA_VERSION = 1
 
@@ -163,7 +164,18 @@ class Timing(_Model):
 class Sensor(_Model):
     """Where the controller's pose estimate comes from."""
 
-    kind: Literal["truth"] = Field("truth", description='"truth": the true pose.')
+    kind: Literal["truth", "vision"] = Field(
+        "truth",
+        description=(
+            '"truth": the true pose at every control step; "vision": the overhead camera '
+            "of [sensor.camera], rendered and read back with OpenCV, at its frame rate and "
+            "latency, held between frames."
+        ),
+    )
+    camera: CameraSpec = Field(
+        default_factory=CameraSpec,
+        description='The overhead camera (table [sensor.camera]; used when kind = "vision").',
+    )
 
 
 ParamValue = bool | int | float | str
@@ -286,7 +298,22 @@ def load_level(path: str | Path, overrides: Sequence[str] = ()) -> Level:
         raise LevelError(str(path), "", f"invalid TOML: {exc}") from None
     for item in overrides:
         apply_override(raw, item, source=str(path))
-    return validate_level(raw, source=str(path))
+    level = validate_level(raw, source=str(path))
+    calibration = level.sensor.camera.calibration
+    if calibration not in ("auto", "none") and not Path(calibration).is_absolute():
+        resolved = str(path.parent / calibration)
+        camera = level.sensor.camera.model_copy(update={"calibration": resolved})
+        level = level.model_copy(
+            update={"sensor": level.sensor.model_copy(update={"camera": camera})}
+        )
+    if level.sensor.kind == "vision" and calibration not in ("auto", "none"):
+        if not Path(level.sensor.camera.calibration).is_file():
+            raise LevelError(
+                str(path), "sensor.camera.calibration",
+                f"no calibration file {level.sensor.camera.calibration!r} "
+                "(make one with `skidsteer calibrate`, or use \"auto\" or \"none\")",
+            )
+    return level
 
 
 def validate_level(raw: Mapping[str, Any], source: str = "<level>") -> Level:

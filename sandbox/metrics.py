@@ -87,6 +87,17 @@ def tracking_metrics(columns: dict[str, NDArray[np.float64]], criteria: Criteria
     }
 
 
+def estimate_metrics(columns: dict[str, NDArray[np.float64]]) -> dict[str, Any]:
+    """How far the sensor's estimate was from the truth (for the vision sensor)."""
+    pos = np.hypot(columns["x_est"] - columns["x"], columns["y_est"] - columns["y"])
+    head = np.abs((columns["theta_est"] - columns["theta"] + np.pi) % (2 * np.pi) - np.pi)
+    return {
+        "max_vision_position_error_m": _max(pos),
+        "rms_vision_position_error_m": _rms(pos),
+        "rms_vision_heading_error_rad": _rms(head),
+    }
+
+
 def check_criteria(metrics: dict[str, Any], criteria: Criteria) -> list[CriterionResult]:
     """Evaluate every criterion the level sets (an unset one is not listed)."""
     checks: list[tuple[str, float | None, Any]] = [

@@ -23,7 +23,7 @@ from typing import Any
 from controllers import Controller, controller_params, make_controller
 from sandbox.errors import LevelError
 from sandbox.level import Level
-from sandbox.metrics import check_criteria, tracking_metrics
+from sandbox.metrics import check_criteria, estimate_metrics, tracking_metrics
 from sandbox.sim import Simulation
 
 EXIT_PASSED = 0
@@ -80,6 +80,8 @@ def run_level(
     plots: bool = True,
     progress: bool = False,
     level_file: str | None = None,
+    video: Path | None = None,
+    frames_dir: Path | None = None,
 ) -> RunResult:
     """Run ``level`` headless and (when ``out_dir`` is given) write its outputs.
 
@@ -94,6 +96,8 @@ def run_level(
         plots: whether to draw the plots.
         progress: show a progress bar on stderr.
         level_file: the level's path, recorded in the summary.
+        video: also record the overhead camera's view as this .mp4 or .gif.
+        frames_dir: also write every camera frame as a PNG, with frames.csv.
     """
     if controller is None or isinstance(controller, str):
         name = controller or level.controller.name
@@ -108,6 +112,12 @@ def run_level(
             raise LevelError(level_file, exc.key, exc.problem) from None
         raise
     ctrl.reset(level.robot, sim.rng.controller)
+    camera = None
+    if video is not None or frames_dir is not None:
+        from sandbox.video import camera_recorder  # OpenCV only when it is needed
+
+        camera = camera_recorder(sim, video, frames_dir)
+        camera.capture()
 
     error: str | None = None
     obs = sim.observation
@@ -125,6 +135,8 @@ def run_level(
             except ValueError as exc:
                 error = f"controller {name!r} at t = {sim.time:.3f} s: {exc}"
                 break
+            if camera is not None:
+                camera.capture()
             if bar is not None and sim.step_index % 50 == 0:
                 bar.update(50)
     except KeyboardInterrupt:
@@ -133,6 +145,8 @@ def run_level(
         wall = time.perf_counter() - wall_start
         if bar is not None:
             bar.close()
+        if camera is not None:
+            camera.close()
 
     summary = make_summary(sim, name, controller_params(ctrl), wall, error, level_file)
     result = RunResult(summary, sim, out_dir)
@@ -176,6 +190,10 @@ def make_summary(
         summary["kinematic_x_icr_v_m"] = x_icr_v
     if len(sim.log):
         summary.update(tracking_metrics(columns, level.criteria))
+        if level.sensor.kind == "vision":
+            summary.update(estimate_metrics(columns))
+            summary["camera_frames"] = getattr(sim.sensor, "frames_released", None)
+            summary["detection_rate"] = getattr(sim.sensor, "detection_rate", None)
         results = check_criteria(summary, level.criteria)
     else:
         results = []

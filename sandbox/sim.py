@@ -66,9 +66,11 @@ class RandomStreams:
 
 def make_sensor(level: Level, rng: np.random.Generator) -> PoseSensor:
     """The pose sensor the level asks for."""
-    if level.sensor.kind == "truth":
-        return TruthSensor()
-    raise ValueError(f"unknown sensor kind {level.sensor.kind!r}")  # pragma: no cover
+    if level.sensor.kind == "vision":
+        from sandbox.vision.sensor import VisionSensor  # OpenCV only when it is needed
+
+        return VisionSensor(level, level.sensor.camera, rng)
+    return TruthSensor()
 
 
 def command_to_wheels(command: Command, level: Level) -> WheelSpeeds:

@@ -22,7 +22,7 @@ def test_defaults_describe_the_papers_webcam() -> None:
     assert spec.fps == 15.0
     assert spec.latency_frames == 1
     assert spec.distortion[0] == pytest.approx(-0.25)
-    assert spec.calibration_file is None
+    assert spec.calibration == "auto"
     assert spec.latency_compensation is False
     assert spec.frame_period_s == pytest.approx(1 / 15)
 

@@ -188,17 +188,22 @@ def test_latency_compensation_shrinks_the_lag(calibration: Calibration) -> None:
     assert mean_error(run(compensated, 1.5)) < 0.25 * lag
 
 
-def test_uncalibrated_sensor_uses_the_calibration_file(
+def test_sensor_uses_the_calibration_file_auto_or_none(
     calibration: Calibration, tmp_path: Any
 ) -> None:
     path = tmp_path / "cam.json"
     calibration.save(path)
     sensor = VisionSensor(
-        make_level(), CameraSpec(calibration_file=path), np.random.default_rng(0), None
+        make_level(), CameraSpec(calibration=str(path)), np.random.default_rng(0), None
     )
     assert sensor.calibration == calibration
-    uncalibrated = VisionSensor(make_level(), CameraSpec(), np.random.default_rng(0), None)
+    uncalibrated = VisionSensor(
+        make_level(), CameraSpec(calibration="none"), np.random.default_rng(0), None
+    )
     assert uncalibrated.calibration is None
+    auto = VisionSensor(make_level(), CameraSpec(), np.random.default_rng(0), None)
+    assert auto.calibration is not None
+    assert auto.calibration.rms_px < 0.5
 
 
 def test_render_a_frame_for_a_given_pose() -> None:

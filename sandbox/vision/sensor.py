@@ -17,18 +17,20 @@ integrates the wheel commands can replace it.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Literal, Protocol
 
 import numpy as np
 
 from sandbox.backends import RobotState
-from sandbox.level import Level
+from sandbox.level import Arena, Level
 from sandbox.sensors import SensorReading
 from sandbox.types import Pose, Twist
-from sandbox.vision.calibration import Calibration, CalibrationError
+from sandbox.vision.calibration import Calibration, CalibrationError, calibrate
 from sandbox.vision.camera import Camera, CameraSpec
 from sandbox.vision.detect import Detection, HeadingUnwrapper, PlateDetector
 from sandbox.vision.render import FrameRenderer, Image
@@ -116,6 +118,16 @@ class _Pending:
     detection: Detection | None
 
 
+@functools.lru_cache(maxsize=8)
+def auto_calibration(camera: CameraSpec, arena: Arena) -> Calibration:
+    """Calibrate ``camera`` once per (camera, arena) with a fixed seed (memoised).
+
+    The result depends on its inputs only, so a run stays a function of its level and
+    seed; the cache saves the few hundred milliseconds of ``calibrate`` per run.
+    """
+    return calibrate(camera, np.random.default_rng(0), arena=arena)
+
+
 class VisionSensor:
     """A webcam above the arena, read back with OpenCV: a ``PoseSensor``.
 
@@ -123,9 +135,10 @@ class VisionSensor:
         level: the level (arena, stones, robot, start pose).
         camera: the camera.
         rng: the random stream (textures, noise).
-        calibration: the calibration used to map pixels to metres; None: load
-            ``camera.calibration_file`` if set, else uncalibrated (the nominal pinhole
-            model: known mounting position, no distortion, no tilt).
+        calibration: the calibration used to map pixels to metres; None: as
+            ``camera.calibration`` says (``"auto"``: :func:`auto_calibration`,
+            ``"none"``: uncalibrated, the nominal pinhole model with a known mounting
+            position and no distortion or tilt; otherwise the file it names).
         compensator: a latency compensator; None: a constant-velocity one when
             ``camera.latency_compensation`` is set, else none.
         refresh: the renderer's noise refresh (``"roi"`` or ``"full"``).
@@ -147,8 +160,10 @@ class VisionSensor:
         self.spec = camera
         self.camera = Camera(camera, level.arena)
         self.renderer = FrameRenderer(level, self.camera, rng, refresh=refresh)
-        if calibration is None and camera.calibration_file is not None:
-            calibration = Calibration.load(camera.calibration_file)
+        if calibration is None and camera.calibration == "auto":
+            calibration = auto_calibration(camera, level.arena)
+        elif calibration is None and camera.calibration != "none":
+            calibration = Calibration.load(Path(camera.calibration))
         if calibration is not None and (
             calibration.image_width_px != camera.width_px
             or calibration.image_height_px != camera.height_px
@@ -177,6 +192,10 @@ class VisionSensor:
         """The most recent detection released (None: none yet, or not detected)."""
         self.frames_captured = 0
         """Frames captured since the last reset."""
+        self.frames_released = 0
+        """Frames whose measurement (or lack of one) has reached the controller."""
+        self.frames_detected = 0
+        """Released frames in which the robot was found."""
         self.reset(self._estimate)
 
     def reset(self, pose: Pose) -> None:
@@ -190,6 +209,8 @@ class VisionSensor:
         self.detector.reset()
         self.last_detection = None
         self.frames_captured = 0
+        self.frames_released = 0
+        self.frames_detected = 0
         if self.compensator is not None:
             self.compensator.reset(pose)
 
@@ -217,12 +238,14 @@ class VisionSensor:
         while self._pending and self._pending[0].release_s <= t + _EPS_S:
             item = self._pending.popleft()
             self.last_detection = item.detection
+            self.frames_released += 1
             if item.detection is None:
                 self._detected = False
                 continue
             d = item.detection
             self._estimate = Pose(d.x_m, d.y_m, self._unwrap.update(d.theta_rad))
             self._detected = True
+            self.frames_detected += 1
             fresh = True
             if self.compensator is not None:
                 self.compensator.update(self._effective_time(item.capture_s), self._estimate)
@@ -230,6 +253,13 @@ class VisionSensor:
         if self.compensator is not None:
             pose = self.compensator.predict(t, pose)
         return SensorReading(pose, fresh=fresh, detected=self._detected)
+
+    @property
+    def detection_rate(self) -> float | None:
+        """Fraction of the released frames in which the robot was found (None: no frame)."""
+        if self.frames_released == 0:
+            return None
+        return self.frames_detected / self.frames_released
 
     def _effective_time(self, capture_s: float) -> float:
         """The instant a frame's (motion-averaged) pose refers to: mid-exposure."""
