@@ -306,13 +306,17 @@ def load_level(path: str | Path, overrides: Sequence[str] = ()) -> Level:
         level = level.model_copy(
             update={"sensor": level.sensor.model_copy(update={"camera": camera})}
         )
-    if level.sensor.kind == "vision" and calibration not in ("auto", "none"):
-        if not Path(level.sensor.camera.calibration).is_file():
-            raise LevelError(
-                str(path), "sensor.camera.calibration",
-                f"no calibration file {level.sensor.camera.calibration!r} "
-                "(make one with `skidsteer calibrate`, or use \"auto\" or \"none\")",
-            )
+    calibration_file = Path(level.sensor.camera.calibration)
+    if (
+        level.sensor.kind == "vision"
+        and calibration not in ("auto", "none")
+        and not calibration_file.is_file()
+    ):
+        raise LevelError(
+            str(path), "sensor.camera.calibration",
+            f"no calibration file {str(calibration_file)!r} "
+            "(make one with `skidsteer calibrate`, or use \"auto\" or \"none\")",
+        )
     return level
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 from pathlib import Path
 
@@ -115,7 +116,7 @@ def test_frames_writes_pngs_and_true_poses(tmp_path: Path) -> None:
     image = cv2.imread(str(tmp_path / rows[-1]["file"]))
     assert image.shape == (480, 640, 3)
     times = [float(r["t"]) for r in rows]
-    assert all(b > a for a, b in zip(times, times[1:], strict=False))
+    assert all(b > a for a, b in itertools.pairwise(times))
     assert float(rows[0]["x"]) == pytest.approx(1.2)
 
 
