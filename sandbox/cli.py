@@ -52,7 +52,8 @@ def resolve_level(arg: str) -> Path:
     raise LevelError(arg, "", f"no such level file or shipped level (shipped: {names})")
 
 
-def _parse_params(items: Sequence[str]) -> dict[str, Any]:
+def parse_params(items: Sequence[str]) -> dict[str, Any]:
+    """``--param NAME=VALUE`` items as a dict; values parsed as TOML (bare words: strings)."""
     from sandbox.level import parse_value
 
     params: dict[str, Any] = {}
@@ -79,7 +80,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     result = run_level(
         level,
         controller=controller,
-        params=_parse_params(args.param or []),
+        params=parse_params(args.param or []),
         backend=args.backend,
         seed=args.seed,
         duration_s=args.duration,
@@ -199,7 +200,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         CONTROLLERS.get(name)  # unknown names fail before any run
     seeds = list(range(args.seeds)) if args.seeds else None
     runs = compare(levels, names, backend=args.backend, seeds=seeds,
-                   params=_parse_params(args.param or []), progress=not args.quiet)
+                   params=parse_params(args.param or []), progress=not args.quiet)
     out = Path(args.out)
     command = "skidsteer compare " + " ".join(shlex.quote(a) for a in sys.argv[2:])
     write_comparison(runs, out, args.backend, command,

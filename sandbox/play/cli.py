@@ -85,18 +85,6 @@ def add_play_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
     replay.set_defaults(func=cmd_replay)
 
 
-def _parse_params(items: list[str]) -> dict[str, Any]:
-    from sandbox.level import parse_value
-
-    params: dict[str, Any] = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise SandboxError(f"--param {item!r}: expected NAME=VALUE")
-        params[key.strip()] = parse_value(value.strip())
-    return params
-
-
 def _check_positive(name: str, value: float | None) -> None:
     if value is not None and not value > 0:
         raise SandboxError(f"{name} must be positive (got {value})")
@@ -116,7 +104,7 @@ def rank_game(session: Session, summary: dict[str, Any]) -> GameResult:
 def cmd_play(args: argparse.Namespace) -> int:
     """``skidsteer play``."""
     from controllers import CONTROLLERS
-    from sandbox.cli import resolve_level
+    from sandbox.cli import parse_params, resolve_level
     from sandbox.level import load_level
     from sandbox.play.session import PlaySetup, Session
 
@@ -130,7 +118,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     name = args.controller or level.controller.name
     CONTROLLERS.get(name)
     session = Session(PlaySetup(
-        level=level, controller=name, params=_parse_params(args.param or []),
+        level=level, controller=name, params=parse_params(args.param or []),
         backend=args.backend, seed=args.seed, duration_s=args.duration,
         level_file=str(path), overrides=overrides, manual=args.manual,
     ))
