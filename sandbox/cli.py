@@ -189,15 +189,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
     """``skidsteer compare``."""
     import shlex
 
-    from controllers import CONTROLLERS
     from sandbox.compare import compare, write_comparison
     from sandbox.level import load_level
+    from sandbox.plugins import resolve_controller
 
     paths = [resolve_level(a) for a in args.levels] if args.levels else shipped_levels()
     levels = [(load_level(p, args.set or []), str(p)) for p in paths]
     names = [n.strip() for n in args.controllers.split(",") if n.strip()]
     for name in names:
-        CONTROLLERS.get(name)  # unknown names fail before any run
+        resolve_controller(name)  # unknown names and broken plug-ins fail before any run
     seeds = list(range(args.seeds)) if args.seeds else None
     runs = compare(levels, names, backend=args.backend, seeds=seeds,
                    params=parse_params(args.param or []), progress=not args.quiet)

@@ -103,10 +103,10 @@ def rank_game(session: Session, summary: dict[str, Any]) -> GameResult:
 
 def cmd_play(args: argparse.Namespace) -> int:
     """``skidsteer play``."""
-    from controllers import CONTROLLERS
     from sandbox.cli import parse_params, resolve_level
     from sandbox.level import load_level
     from sandbox.play.session import PlaySetup, Session
+    from sandbox.plugins import resolve_controller
 
     _check_positive("--speed", args.speed)
     _check_positive("--duration", args.duration)
@@ -116,7 +116,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     overrides = tuple(args.set or [])
     level = load_level(path, overrides)
     name = args.controller or level.controller.name
-    CONTROLLERS.get(name)
+    resolve_controller(name)  # unknown names and broken plug-ins fail before the window
     session = Session(PlaySetup(
         level=level, controller=name, params=parse_params(args.param or []),
         backend=args.backend, seed=args.seed, duration_s=args.duration,
