@@ -71,12 +71,14 @@ def parse_params(items: Sequence[str]) -> dict[str, Any]:
 def cmd_run(args: argparse.Namespace) -> int:
     """``skidsteer run``."""
     from sandbox.level import load_level
+    from sandbox.plugins import controller_label
     from sandbox.runner import run_level
 
     path = resolve_level(args.level)
     level = load_level(path, args.set or [])
     controller = args.controller or level.controller.name
-    out = Path(args.out) if args.out else Path("runs") / f"{level.name}-{controller}-{args.backend}"
+    label = controller_label(controller)
+    out = Path(args.out) if args.out else Path("runs") / f"{level.name}-{label}-{args.backend}"
     result = run_level(
         level,
         controller=controller,
@@ -145,6 +147,13 @@ def cmd_list(args: argparse.Namespace) -> int:
     print("controllers:")
     for name, description in CONTROLLERS.describe().items():
         print(f"  {name:<28} {description}")
+    from sandbox.plugins import describe_plugins
+
+    plugins = describe_plugins()
+    if plugins:
+        print("installed controller plug-ins (entry points 'skidsteer.controllers'):")
+        for name, description in plugins.items():
+            print(f"  {name:<28} {description}")
     print("backends:")
     for name, description in BACKENDS.describe().items():
         print(f"  {name:<28} {description}")
@@ -393,8 +402,10 @@ def build_parser() -> argparse.ArgumentParser:
     frm.set_defaults(func=cmd_frames)
 
     from sandbox.play import add_play_commands  # neither pygame nor the simulation yet
+    from sandbox.sweep import add_sweep_command
 
     add_play_commands(sub)
+    add_sweep_command(sub)
     return parser
 
 

@@ -24,7 +24,7 @@ from controllers import Controller, controller_params, make_controller
 from sandbox.errors import LevelError
 from sandbox.level import Level
 from sandbox.metrics import check_criteria, estimate_metrics, tracking_metrics
-from sandbox.sim import Simulation
+from sandbox.sim import CommandError, Simulation
 
 EXIT_PASSED = 0
 EXIT_FAILED = 1
@@ -111,7 +111,11 @@ def run_level(
         if exc.source == "<level>" and level_file:
             raise LevelError(level_file, exc.key, exc.problem) from None
         raise
-    ctrl.reset(level.robot, sim.rng.controller)
+    error: str | None = None
+    try:
+        ctrl.reset(level.robot, sim.rng.controller)
+    except Exception as exc:  # a user's controller may raise anything
+        error = f"controller {name!r} raised in reset at t = 0.000 s: {exc!r}"
     camera = None
     if video is not None or frames_dir is not None:
         from sandbox.video import camera_recorder  # OpenCV only when it is needed
@@ -119,12 +123,11 @@ def run_level(
         camera = camera_recorder(sim, video, frames_dir)
         camera.capture()
 
-    error: str | None = None
     obs = sim.observation
     bar = _progress_bar(sim.total_steps, level.name) if progress else None
     wall_start = time.perf_counter()
     try:
-        while not sim.done:
+        while error is None and not sim.done:
             try:
                 command = ctrl.control(obs)
             except Exception as exc:  # a user's controller may raise anything
@@ -132,8 +135,11 @@ def run_level(
                 break
             try:
                 obs = sim.step(command)
-            except ValueError as exc:
+            except CommandError as exc:
                 error = f"controller {name!r} at t = {sim.time:.3f} s: {exc}"
+                break
+            except Exception as exc:  # keep what was computed even if the simulation fails
+                error = f"simulation failed at t = {sim.time:.3f} s: {exc!r}"
                 break
             if camera is not None:
                 camera.capture()

@@ -23,6 +23,7 @@ the same level, controller and seed give bit-identical logs.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,11 +91,15 @@ def command_to_wheels(command: Command, level: Level) -> WheelSpeeds:
             f"expected a TwistCommand or WheelSpeeds, got {type(command).__name__}"
         )
     for value in values:
-        if not isinstance(value, int | float) or not math.isfinite(value):
+        if not isinstance(value, numbers.Real) or not math.isfinite(value):
             raise CommandError(f"non-finite or non-numeric value in {command!r}")
     if wheels is None:
         assert isinstance(command, TwistCommand)
-        return twist_to_wheels(command, level.robot)
+        return twist_to_wheels(
+            TwistCommand(float(command.u), float(command.v), float(command.r), command.mapping),
+            level.robot,
+        )
+    wheels = WheelSpeeds(float(wheels.left), float(wheels.right))
     return saturate(wheels, level.robot.max_wheel_speed_radps)
 
 

@@ -11,7 +11,9 @@ CODE = """
 import sys
 sys.modules["pygame"] = None  # any `import pygame` now raises ImportError
 import controllers, sandbox.sim, sandbox.runner, sandbox.cli, sandbox.backends.physics
-import sandbox.backends.kinematic, sandbox.identify, sandbox.plots
+import sandbox.backends.kinematic, sandbox.identify, sandbox.plots, sandbox.compare
+import sandbox.sweep, sandbox.batch, sandbox.plugins, sandbox.video
+import sandbox.vision.sensor, sandbox.vision.calibration, sandbox.gym
 from controllers import CONTROLLERS, make_controller
 for name in CONTROLLERS:
     make_controller(name)

@@ -99,6 +99,39 @@ def test_run_failing_midway_keeps_log_and_summary(controller: object, message: s
     assert summary["control_steps"] == len(rows) - 1
 
 
+class _ResetRaises:
+    def reset(self, spec: RobotSpec, rng: np.random.Generator) -> None:
+        raise RuntimeError("no calibration")
+
+    def control(self, obs: Observation) -> WheelSpeeds:  # pragma: no cover - never called
+        return WheelSpeeds(0.0, 0.0)
+
+
+def test_controller_failing_in_reset_still_writes_summary(tmp_path: Path) -> None:
+    level = validate_level(BASE_LEVEL)
+    result = run_level(level, controller=_ResetRaises(), backend="kinematic",  # type: ignore[arg-type]
+                       out_dir=tmp_path, plots=False)
+    assert result.exit_code == EXIT_ABORTED
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert "raised in reset" in summary["error"] and "no calibration" in summary["error"]
+
+
+class _Float32:
+    def reset(self, spec: RobotSpec, rng: np.random.Generator) -> None:
+        pass
+
+    def control(self, obs: Observation) -> WheelSpeeds:
+        return WheelSpeeds(np.float32(3.0), np.float32(3.5))  # type: ignore[arg-type]
+
+
+def test_numpy_scalars_are_accepted_as_commands() -> None:
+    level = validate_level(BASE_LEVEL)
+    result = run_level(level, controller=_Float32(), backend="kinematic",  # type: ignore[arg-type]
+                       plots=False)
+    assert result.summary["error"] is None
+    assert result.sim.log.columns()["wr_cmd"][0] == 3.5
+
+
 def test_wrong_command_type_is_reported() -> None:
     sim = Simulation(validate_level(BASE_LEVEL), backend="kinematic")
     with pytest.raises(ValueError, match="expected a TwistCommand or WheelSpeeds"):
