@@ -33,25 +33,32 @@ from numpy.typing import ArrayLike, NDArray
 
 from sandbox.backends import RobotState
 from sandbox.backends.physics import (
-    BUMPER_FRICTION,
-    COLLISION_SLOP_M,
-    WALL_THICKNESS_M,
-    PhysicsBackend,
+    COLLISION_BUMP,
+    COLLISION_ROBOT,
+    COLLISION_ROCK,
+    COLLISION_WALL,
+    Contact,
+    add_bump_sensor,
+    add_robot,
+    add_rock,
+    add_walls,
     check_stability,
+    contact_points,
+    new_space,
+    non_robot_shape,
+    robot_state,
+    rock_poses,
+    track_wrench,
 )
 from sandbox.drive import lag_factor
 from sandbox.errors import LevelError
 from sandbox.level import Bump, Level, Rock
-from sandbox.robot import GRAVITY, RobotSpec
-from sandbox.types import Pose, Twist, WheelSpeeds
+from sandbox.types import Pose, WheelSpeeds
 
 if TYPE_CHECKING:
     from sandbox.runner import RunResult
 
 FloatArray = NDArray[np.float64]
-
-_ROBOT, _WALL, _ROCK, _BUMP = 1, 2, 3, 4
-"""pymunk collision types."""
 
 _ROBOT_CATEGORY = 0b1
 """Shape-filter category of the robots; their mask leaves it out, so robots never collide."""
@@ -158,8 +165,9 @@ class BatchPhysics:
             nl=np.array([lay.loads_n[:n_rows] for lay in layouts], dtype=np.float64),
             nr=np.array([lay.loads_n[n_rows:] for lay in layouts], dtype=np.float64),
         )
-        bumps = [[s for s in lv.stones if isinstance(s, Bump)] for lv in levels]
-        self._bumps = bumps
+        self._specs = specs
+        self._contacts: list[list[Contact]] = [contact_points(s) for s in specs]
+        self._bumps = [[s for s in lv.stones if isinstance(s, Bump)] for lv in levels]
 
         self._rock_specs = [[s for s in lv.stones if isinstance(s, Rock)] for lv in levels]
         self._read = pmb.Buffer()
@@ -204,29 +212,12 @@ class BatchPhysics:
 
     def state(self, i: int) -> RobotState:
         """Robot ``i``'s true state, as ``PhysicsBackend.state`` gives it."""
-        body = self._bodies[i]
-        px, py = body.position
-        vwx, vwy = body.velocity
-        co, si = body.rotation_vector
-        w = body.angular_velocity
-        cgx, cgy = float(self._p.cgx[i]), float(self._p.cgy[i])
-        return RobotState(
-            t=self._steps * self.dt,
-            pose=Pose(px, py, body.angle),
-            twist=Twist(co * vwx + si * vwy + w * cgy, co * vwy - si * vwx - w * cgx, w),
-            wheels=WheelSpeeds(float(self._wl[i]), float(self._wr[i])),
-        )
+        return robot_state(self._bodies[i], self._specs[i], self._steps * self.dt,
+                           WheelSpeeds(float(self._wl[i]), float(self._wr[i])))
 
     def rock_poses(self, i: int) -> list[Pose]:
         """Robot ``i``'s rocks, in the order of its level's stone list."""
-        poses = []
-        for rock, body in zip(self._rock_specs[i], self._rock_bodies[i], strict=True):
-            if body is None:
-                poses.append(Pose(rock.x_m, rock.y_m, 0.0))
-            else:
-                px, py = body.position
-                poses.append(Pose(px, py, body.angle))
-        return poses
+        return rock_poses(self._rock_specs[i], self._rock_bodies[i])
 
     def view(self, i: int) -> RobotView:
         """Robot ``i`` as a read-only object with the backend protocol's queries."""
@@ -261,8 +252,8 @@ class BatchPhysics:
         space, step = self._space, self._space.step
         read = self._read
         out, out_buf = self._out, self._out_buf
-        touching, on_bumps, shims = self._touching, self._on_bumps, self._shims
-        wrench: Any = PhysicsBackend._wrench  # called with a _WrenchShim as self
+        touching, on_bumps = self._touching, self._on_bumps
+        specs, contacts, bumps, bodies = self._specs, self._contacts, self._bumps, self._bodies
         zeros = np.zeros(self.n)
         sqrt, cos, sin = np.sqrt, np.cos, np.sin
         wl, wr = self._wl, self._wr
@@ -306,9 +297,11 @@ class BatchPhysics:
                 # A robot whose footprint overlaps a bump (pymunk's sensor test, as in the
                 # physics backend) takes the physics backend's own point-by-point form.
                 for i in sorted(on_bumps):
-                    fx[i], fy[i], tq[i] = wrench(
-                        shims[i], float(vx[i]), float(vy[i]), float(w[i]), float(vl[i]),
-                        float(vr[i]),
+                    body = bodies[i]
+                    fx[i], fy[i], tq[i] = track_wrench(
+                        specs[i], contacts[i], float(vx[i]), float(vy[i]), float(w[i]),
+                        float(vl[i]), float(vr[i]), [bumps[i][j] for j in on_bumps[i]],
+                        body.position, body.rotation_vector,
                     )
             out[:n, 0] = co * fx - si * fy
             out[:n, 1] = si * fx + co * fy
@@ -332,41 +325,17 @@ class BatchPhysics:
     # ------------------------------------------------------------------ the space
 
     def _build_space(self, poses: Sequence[Pose]) -> None:
-        arena = self.levels[0].arena
-        space = pymunk.Space()
-        space.gravity = (0.0, 0.0)
-        space.damping = 1.0
-        space.collision_slop = COLLISION_SLOP_M
+        space = new_space()
         robot_filter = pymunk.ShapeFilter(
             categories=_ROBOT_CATEGORY, mask=pymunk.ShapeFilter.ALL_MASKS() ^ _ROBOT_CATEGORY
         )
         owner: dict[pymunk.Shape, frozenset[int]] = {}
         bodies = []
-        for i, (level, pose) in enumerate(zip(self.levels, poses, strict=True)):
-            spec = level.robot
-            body = pymunk.Body(spec.mass_kg, spec.moment_of_inertia)
-            body.center_of_gravity = (spec.com_offset_x_m, spec.com_offset_y_m)
-            body.position = (pose.x, pose.y)
-            body.angle = pose.theta
-            shape = pymunk.Poly.create_box(body, (spec.length_m, spec.width_m))
-            shape.friction = BUMPER_FRICTION
-            shape.elasticity = 0.0
-            shape.collision_type = _ROBOT
-            shape.filter = robot_filter
-            space.add(body, shape)
+        for i, (spec, pose) in enumerate(zip(self._specs, poses, strict=True)):
+            body, shape = add_robot(space, spec, pose, robot_filter)
             owner[shape] = frozenset((i,))
             bodies.append(body)
-
-        static = space.static_body
-        if arena.walls:
-            w, h, t = arena.width_m, arena.height_m, WALL_THICKNESS_M
-            corners = [(-t, -t), (w + t, -t), (w + t, h + t), (-t, h + t)]
-            for k in range(4):
-                wall = pymunk.Segment(static, corners[k], corners[(k + 1) % 4], t)
-                wall.friction = BUMPER_FRICTION
-                wall.elasticity = 0.0
-                wall.collision_type = _WALL
-                space.add(wall)
+        add_walls(space, self.levels[0].arena)
 
         # Immovable rocks are shared by the robots whose levels have them; movable rocks
         # are copied per robot, and collisions across owners are ignored.
@@ -379,17 +348,13 @@ class BatchPhysics:
                     key = (rock.x_m, rock.y_m, rock.radius_m)
                     shared = static_rocks.get(key)
                     if shared is None:
-                        shared = pymunk.Circle(static, rock.radius_m, (rock.x_m, rock.y_m))
-                        shared.friction = BUMPER_FRICTION
-                        shared.elasticity = 0.0
-                        shared.collision_type = _ROCK
-                        space.add(shared)
+                        shared = add_rock(space, rock)[1]
                         static_rocks[key] = shared
                         owner[shared] = frozenset()
                     owner[shared] = owner[shared] | {i}
                     mine.append(None)
                 else:
-                    rock_body, rock_shape = _movable_rock(space, rock)
+                    rock_body, rock_shape = add_rock(space, rock)
                     owner[rock_shape] = frozenset((i,))
                     mine.append(rock_body)
             rock_bodies.append(mine)
@@ -403,32 +368,20 @@ class BatchPhysics:
                 key = (bump.x_m, bump.y_m, bump.radius_m)
                 sensor = sensors.get(key)
                 if sensor is None:
-                    sensor = pymunk.Circle(static, bump.radius_m, (bump.x_m, bump.y_m))
-                    sensor.sensor = True
-                    sensor.collision_type = _BUMP
-                    space.add(sensor)
+                    sensor = add_bump_sensor(space, bump)
                     sensors[key] = sensor
                     bump_owner[sensor] = {}
                 bump_owner[sensor].setdefault(i, j)
 
         touching = np.zeros(self.n, dtype=np.int64)
         # Robot -> its overlapped bumps (indices into its level's bumps, in the order the
-        # overlaps began); the robot's shim holds the same list.
+        # overlaps began), for the robots that overlap one.
         bump_lists: list[list[int]] = [[] for _ in range(self.n)]
         on_bumps: dict[int, list[int]] = {}
-        shims = [
-            _WrenchShim(level.robot, bumps, bump_lists[i], body)
-            for i, (level, bumps, body) in enumerate(zip(self.levels, self._bumps, bodies,
-                                                         strict=True))
-        ]
 
         def robot_of(arbiter: pymunk.Arbiter) -> int:
             a, b = arbiter.shapes
-            return next(iter(owner[a if a.collision_type == _ROBOT else b]))
-
-        def other(arbiter: pymunk.Arbiter) -> pymunk.Shape:
-            a, b = arbiter.shapes
-            return b if a.collision_type == _ROBOT else a
+            return next(iter(owner[a if a.collision_type == COLLISION_ROBOT else b]))
 
         def wall_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
             touching[robot_of(arbiter)] += 1
@@ -438,14 +391,14 @@ class BatchPhysics:
 
         def rock_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
             robot = robot_of(arbiter)
-            if robot in owner[other(arbiter)]:
+            if robot in owner[non_robot_shape(arbiter)]:
                 touching[robot] += 1
             else:
                 arbiter.process_collision = False  # another robot's rock: ignored until apart
 
         def rock_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
             robot = robot_of(arbiter)
-            if robot in owner[other(arbiter)]:
+            if robot in owner[non_robot_shape(arbiter)]:
                 touching[robot] -= 1
 
         def rocks_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
@@ -455,24 +408,27 @@ class BatchPhysics:
 
         def bump_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
             robot = robot_of(arbiter)
-            index = bump_owner[other(arbiter)].get(robot)
+            index = bump_owner[non_robot_shape(arbiter)].get(robot)
             if index is not None:
                 bump_lists[robot].append(index)
                 on_bumps[robot] = bump_lists[robot]
 
         def bump_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
             robot = robot_of(arbiter)
-            index = bump_owner[other(arbiter)].get(robot)
+            index = bump_owner[non_robot_shape(arbiter)].get(robot)
             mine = bump_lists[robot]
             if index is not None and index in mine:
                 mine.remove(index)
                 if not mine:
                     on_bumps.pop(robot, None)
 
-        space.on_collision(_ROBOT, _BUMP, begin=bump_begin, separate=bump_separate)
-        space.on_collision(_ROBOT, _WALL, begin=wall_begin, separate=wall_separate)
-        space.on_collision(_ROBOT, _ROCK, begin=rock_begin, separate=rock_separate)
-        space.on_collision(_ROCK, _ROCK, begin=rocks_begin)
+        space.on_collision(COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin,
+                           separate=bump_separate)
+        space.on_collision(COLLISION_ROBOT, COLLISION_WALL, begin=wall_begin,
+                           separate=wall_separate)
+        space.on_collision(COLLISION_ROBOT, COLLISION_ROCK, begin=rock_begin,
+                           separate=rock_separate)
+        space.on_collision(COLLISION_ROCK, COLLISION_ROCK, begin=rocks_begin)
 
         # Where each robot's record lies in pymunk's body iteration order.
         ids = pmb.Buffer()
@@ -490,7 +446,6 @@ class BatchPhysics:
         self._rock_bodies = rock_bodies
         self._touching = touching
         self._on_bumps = on_bumps
-        self._shims = shims
 
 
 def _tanh(x: FloatArray) -> FloatArray:
@@ -501,52 +456,6 @@ def _tanh(x: FloatArray) -> FloatArray:
     visible one, so the batch uses the very same function.
     """
     return np.fromiter(map(math.tanh, x.ravel().tolist()), np.float64, x.size).reshape(x.shape)
-
-
-def _movable_rock(space: pymunk.Space, rock: Rock) -> tuple[pymunk.Body, pymunk.Shape]:
-    """A movable rock held by ground friction, as ``PhysicsBackend._add_rock`` builds it."""
-    body = pymunk.Body(rock.mass_kg, pymunk.moment_for_circle(rock.mass_kg, 0.0, rock.radius_m))
-    body.position = (rock.x_m, rock.y_m)
-    shape = pymunk.Circle(body, rock.radius_m)
-    space.add(body)
-    weight = rock.mu_ground * rock.mass_kg * GRAVITY
-    pivot = pymunk.PivotJoint(space.static_body, body, (0.0, 0.0), (0.0, 0.0))
-    pivot.max_bias = 0.0
-    pivot.max_force = weight
-    gear = pymunk.GearJoint(space.static_body, body, 0.0, 1.0)
-    gear.max_bias = 0.0
-    gear.max_force = 2.0 / 3.0 * weight * rock.radius_m
-    space.add(pivot, gear)
-    shape.friction = BUMPER_FRICTION
-    shape.elasticity = 0.0
-    shape.collision_type = _ROCK
-    space.add(shape)
-    return body, shape
-
-
-class _WrenchShim:
-    """The attributes ``PhysicsBackend._wrench`` reads, for one robot of a batch.
-
-    Robots on a bump use the physics backend's own point-by-point wrench (load transfer
-    onto the stone, lower grip, the slope's push), called with this object as ``self``,
-    so that the batch follows that model exactly, whatever it becomes.
-    """
-
-    __slots__ = ("_body", "_bumps", "_contacts", "_on_bumps", "_spec")
-
-    def __init__(self, spec: RobotSpec, bumps: list[Bump], on_bumps: list[int],
-                 body: pymunk.Body) -> None:
-        self._spec = spec
-        self._bumps = bumps
-        self._on_bumps = on_bumps
-        self._body = body
-        layout = spec.contact_layout()
-        self._contacts = [
-            (float(x), float(y), int(side), float(load))
-            for x, y, side, load in zip(
-                layout.x_m, layout.y_m, layout.side, layout.loads_n, strict=True
-            )
-        ]
 
 
 class RobotView:

@@ -42,3 +42,7 @@ class UnknownNameError(SandboxError, KeyError):
 
 class ParameterError(SandboxError):
     """A controller parameter is unknown or out of range."""
+
+
+class SweepError(SandboxError):
+    """A sweep's configuration is invalid (``sandbox.sweep``)."""

@@ -37,6 +37,7 @@ ground friction through a pivot joint and a gear joint with ``max_bias = 0`` and
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import pymunk
@@ -44,7 +45,7 @@ import pymunk
 from sandbox.backends import RobotState
 from sandbox.drive import lag_factor
 from sandbox.errors import LevelError
-from sandbox.level import Bump, Level, Rock
+from sandbox.level import Arena, Bump, Level, Rock
 from sandbox.robot import GRAVITY, RobotSpec
 from sandbox.types import Pose, Twist, WheelSpeeds
 
@@ -65,8 +66,12 @@ BUMPER_FRICTION = 0.5
 COLLISION_SLOP_M = 2e-4
 """Allowed overlap between colliding shapes [m] (pymunk's default, 0.1, assumes pixels)."""
 
-_ROBOT, _WALL, _ROCK, _BUMP = 1, 2, 3, 4
-"""pymunk collision types."""
+COLLISION_ROBOT, COLLISION_WALL, COLLISION_ROCK, COLLISION_BUMP = 1, 2, 3, 4
+"""pymunk collision types of the robot, the walls, the rocks and the bump sensors."""
+
+Contact = tuple[float, float, int, float]
+"""A track contact point: x [m], y [m] (body frame, about the geometric centre), side
+(0 left, 1 right) and nominal normal load [N]."""
 
 
 # --------------------------------------------------------------------------- friction
@@ -139,6 +144,144 @@ def bump_slope(rho: float, radius: float, height: float) -> float:
     return 0.5 * math.pi * height / radius * math.sin(math.pi * rho / radius)
 
 
+# ----------------------------------------------------------------------- track wrench
+
+
+def contact_points(spec: RobotSpec) -> list[Contact]:
+    """Every track contact of ``spec`` as plain floats (``RobotSpec.contact_layout``).
+
+    The left track's points first, then the right track's, each from front to back as
+    the layout lists them.
+    """
+    layout = spec.contact_layout()
+    return [
+        (float(x), float(y), int(side), float(load))
+        for x, y, side, load in zip(
+            layout.x_m, layout.y_m, layout.side, layout.loads_n, strict=True
+        )
+    ]
+
+
+def bump_contacts(
+    contacts: Sequence[Contact],
+    bumps: Sequence[Bump],
+    position: tuple[float, float],
+    rotation: tuple[float, float],
+) -> tuple[list[float], list[float], list[tuple[float, float]]]:
+    """Loads, grip factors and slope pushes of the contacts while bumps are under the robot.
+
+    A contact inside a bump's circle grips less (``friction_scale``). A track that climbs
+    a bump pivots on it: the contact on the bump takes the fraction q = h(rho)/h
+    (:func:`bump_height`; 1 on the top) of the rest of that track's load, the track's
+    other contacts keep 1 - q of theirs; and the ground's reaction on the bump's contact
+    tilts away from the bump's centre by the local slope (:func:`bump_slope`): the jolt.
+
+    Args:
+        contacts: the robot's contacts (:func:`contact_points`).
+        bumps: the bumps the robot's footprint overlaps.
+        position: the robot's geometric centre (x, y) [m] (world frame).
+        rotation: (cos theta, sin theta) of the robot's heading [-].
+
+    Returns:
+        Per contact: its normal load [N], its friction scale [-] and the push (x, y)
+        away from the bump's centre [N] (body frame).
+    """
+    px, py = position
+    co, si = rotation
+    loads = [c[3] for c in contacts]
+    scales = [1.0] * len(contacts)
+    pushes = [(0.0, 0.0)] * len(contacts)
+    # Which contacts stand on a bump, how high (as a fraction of its height), and
+    # the horizontal unit vector away from its centre (body frame).
+    lifted: dict[int, tuple[int, float]] = {}  # side -> (contact, height fraction)
+    slopes: dict[int, float] = {}
+    for k, (xk, yk, side, _load) in enumerate(contacts):
+        for bump in bumps:
+            dx = px + co * xk - si * yk - bump.x_m
+            dy = py + si * xk + co * yk - bump.y_m
+            rho = math.hypot(dx, dy)
+            if rho < bump.radius_m:
+                scales[k] = bump.friction_scale
+                fraction = bump_height(rho, bump.radius_m, bump.height_m) / bump.height_m
+                if side not in lifted or fraction > lifted[side][1]:
+                    lifted[side] = (k, fraction)
+                if rho > 0.0:
+                    slopes[k] = bump_slope(rho, bump.radius_m, bump.height_m)
+                    pushes[k] = ((co * dx + si * dy) / rho, (-si * dx + co * dy) / rho)
+                break
+    # A track that climbs a stone pivots on it: the stone's contact takes the
+    # fraction q of the rest of the track's load (q = h(rho)/h, 1 on the top),
+    # the track's other contacts keep 1 - q of theirs (lost load and traction).
+    for side, (top, q) in lifted.items():
+        moved = 0.0
+        for k, c in enumerate(contacts):
+            if c[2] == side and k != top:
+                moved += q * loads[k]
+                loads[k] *= 1.0 - q
+        loads[top] += moved
+    for k, slope in slopes.items():
+        # The ground's reaction tilts away from the bump's centre: the jolt.
+        pushes[k] = (loads[k] * slope * pushes[k][0], loads[k] * slope * pushes[k][1])
+    return loads, scales, pushes
+
+
+def track_wrench(
+    spec: RobotSpec,
+    contacts: Sequence[Contact],
+    vx: float,
+    vy: float,
+    w: float,
+    v_left: float,
+    v_right: float,
+    bumps: Sequence[Bump] = (),
+    position: tuple[float, float] = (0.0, 0.0),
+    rotation: tuple[float, float] = (1.0, 0.0),
+) -> tuple[float, float, float]:
+    """Net track force (body frame) [N] and torque about the CoG [N m], point by point.
+
+    The reference form of the per-contact recipe (module docstring, steps 1 to 4), with
+    the bumps under the robot (:func:`bump_contacts`). ``PhysicsBackend`` uses it while
+    the footprint overlaps a bump (its ``advance`` inlines the bump-free case) and so does
+    ``sandbox.batch``.
+
+    Args:
+        spec: the robot.
+        contacts: its contacts (:func:`contact_points`).
+        vx: body-frame surge of the geometric centre [m/s].
+        vy: body-frame sway of the geometric centre [m/s].
+        w: yaw rate [rad/s].
+        v_left: left belt speed R W_l [m/s].
+        v_right: right belt speed R W_r [m/s].
+        bumps: the bumps the footprint overlaps (none: flat ground).
+        position: the geometric centre (x, y) [m] (world frame; used with bumps).
+        rotation: (cos theta, sin theta) of the heading [-] (used with bumps).
+
+    """
+    mux, muy, eps = spec.mu_long, spec.mu_lat, spec.slip_epsilon_mps
+    f_r = spec.rolling_resistance
+    cgx, cgy = spec.com_offset_x_m, spec.com_offset_y_m
+    if bumps:
+        loads, scales, pushes = bump_contacts(contacts, bumps, position, rotation)
+    else:
+        loads = [c[3] for c in contacts]
+        scales = [1.0] * len(contacts)
+        pushes = [(0.0, 0.0)] * len(contacts)
+    fx = fy = tq = 0.0
+    for k, (xk, yk, side, _nominal) in enumerate(contacts):
+        load = loads[k]
+        ux = vx - w * yk
+        uy = vy + w * xk
+        slip_x = ux - (v_left if side == 0 else v_right)
+        push_x, push_y = pushes[k]
+        fkx, fky = contact_friction(slip_x, uy, scales[k] * load, mux, muy, eps)
+        fkx += rolling_resistance(ux, load, f_r, eps) + push_x
+        fky += push_y
+        fx += fkx
+        fy += fky
+        tq += (xk - cgx) * fky - (yk - cgy) * fkx
+    return fx, fy, tq
+
+
 # --------------------------------------------------------------------------- stability
 
 
@@ -195,6 +338,162 @@ def check_stability(spec: RobotSpec, dt: float, source: str = "<level>") -> None
     )
 
 
+# ----------------------------------------------------------------------- pymunk space
+
+
+def new_space() -> pymunk.Space:
+    """An empty top-down space: no gravity, no damping, a collision slop in metres."""
+    space = pymunk.Space()
+    space.gravity = (0.0, 0.0)
+    space.damping = 1.0
+    space.collision_slop = COLLISION_SLOP_M
+    return space
+
+
+def add_robot(
+    space: pymunk.Space,
+    spec: RobotSpec,
+    pose: Pose,
+    shape_filter: pymunk.ShapeFilter | None = None,
+) -> tuple[pymunk.Body, pymunk.Shape]:
+    """Add the robot at rest at ``pose``: a dynamic body and its box shape.
+
+    The body's position is the geometric centre, its centre of gravity the CoM offset.
+
+    Args:
+        space: the space.
+        spec: the robot (mass, inertia, CoM offset, box size).
+        pose: where it starts (x [m], y [m], theta [rad]).
+        shape_filter: the box's shape filter, or None for pymunk's default.
+
+    Returns:
+        The body and its shape (collision type ``COLLISION_ROBOT``).
+    """
+    body = pymunk.Body(spec.mass_kg, spec.moment_of_inertia)
+    body.center_of_gravity = (spec.com_offset_x_m, spec.com_offset_y_m)
+    body.position = (pose.x, pose.y)
+    body.angle = pose.theta
+    shape = pymunk.Poly.create_box(body, (spec.length_m, spec.width_m))
+    shape.friction = BUMPER_FRICTION
+    shape.elasticity = 0.0
+    shape.collision_type = COLLISION_ROBOT
+    if shape_filter is not None:
+        shape.filter = shape_filter
+    space.add(body, shape)
+    return body, shape
+
+
+def add_walls(space: pymunk.Space, arena: Arena) -> None:
+    """Add the arena's four walls (if it has walls), faces on its edges, outside it.
+
+    Each wall is a static segment of radius ``WALL_THICKNESS_M`` (collision type
+    ``COLLISION_WALL``).
+    """
+    if not arena.walls:
+        return
+    static = space.static_body
+    w, h, t = arena.width_m, arena.height_m, WALL_THICKNESS_M
+    # Segment centre lines one thickness outside, so the faces lie on the arena edge.
+    corners = [(-t, -t), (w + t, -t), (w + t, h + t), (-t, h + t)]
+    for i in range(4):
+        wall = pymunk.Segment(static, corners[i], corners[(i + 1) % 4], t)
+        wall.friction = BUMPER_FRICTION
+        wall.elasticity = 0.0
+        wall.collision_type = COLLISION_WALL
+        space.add(wall)
+
+
+def add_rock(space: pymunk.Space, rock: Rock) -> tuple[pymunk.Body | None, pymunk.Shape]:
+    """Add a rock: a static circle when its mass is 0, else a body held by ground friction.
+
+    Ground friction (pymunk's ``examples/tank.py``): velocity-only joints to the static
+    body whose force limits are the sliding friction force, mu m g, and torque,
+    (2/3) mu m g r for a uniformly loaded disc.
+
+    Returns:
+        The rock's body (None for an immovable rock) and its shape (collision type
+        ``COLLISION_ROCK``).
+    """
+    body: pymunk.Body | None
+    if rock.mass_kg == 0.0:
+        shape = pymunk.Circle(space.static_body, rock.radius_m, (rock.x_m, rock.y_m))
+        body = None
+    else:
+        body = pymunk.Body(
+            rock.mass_kg, pymunk.moment_for_circle(rock.mass_kg, 0.0, rock.radius_m)
+        )
+        body.position = (rock.x_m, rock.y_m)
+        shape = pymunk.Circle(body, rock.radius_m)
+        space.add(body)
+        weight = rock.mu_ground * rock.mass_kg * GRAVITY
+        pivot = pymunk.PivotJoint(space.static_body, body, (0.0, 0.0), (0.0, 0.0))
+        pivot.max_bias = 0.0
+        pivot.max_force = weight
+        gear = pymunk.GearJoint(space.static_body, body, 0.0, 1.0)
+        gear.max_bias = 0.0
+        gear.max_force = 2.0 / 3.0 * weight * rock.radius_m
+        space.add(pivot, gear)
+    shape.friction = BUMPER_FRICTION
+    shape.elasticity = 0.0
+    shape.collision_type = COLLISION_ROCK
+    space.add(shape)
+    return body, shape
+
+
+def add_bump_sensor(space: pymunk.Space, bump: Bump) -> pymunk.Shape:
+    """Add a bump's footprint: a static sensor circle (collision type ``COLLISION_BUMP``).
+
+    pymunk's broadphase then reports when the robot's box begins and stops overlapping it.
+    """
+    sensor = pymunk.Circle(space.static_body, bump.radius_m, (bump.x_m, bump.y_m))
+    sensor.sensor = True
+    sensor.collision_type = COLLISION_BUMP
+    space.add(sensor)
+    return sensor
+
+
+def non_robot_shape(arbiter: pymunk.Arbiter) -> pymunk.Shape:
+    """The shape of a robot's collision pair that is not the robot.
+
+    pymunk may report the pair in either order (e.g. while a space is being freed).
+    """
+    first, second = arbiter.shapes
+    return second if first.collision_type == COLLISION_ROBOT else first
+
+
+def robot_state(body: pymunk.Body, spec: RobotSpec, t: float, wheels: WheelSpeeds) -> RobotState:
+    """The robot's true state from its body; the twist is that of the geometric centre.
+
+    pymunk's ``body.velocity`` is the CoM's; the centre's is v - r x (CoM offset).
+    """
+    px, py = body.position
+    vwx, vwy = body.velocity
+    co, si = body.rotation_vector
+    w = body.angular_velocity
+    return RobotState(
+        t=t,
+        pose=Pose(px, py, body.angle),
+        twist=Twist(
+            co * vwx + si * vwy + w * spec.com_offset_y_m,
+            co * vwy - si * vwx - w * spec.com_offset_x_m,
+            w,
+        ),
+        wheels=wheels,
+    )
+
+
+def rock_poses(rocks: Sequence[Rock], bodies: Sequence[pymunk.Body | None]) -> list[Pose]:
+    """The rocks' current poses: a static rock's (None body) is where the level put it."""
+    poses = []
+    for rock, body in zip(rocks, bodies, strict=True):
+        if body is None:
+            poses.append(Pose(rock.x_m, rock.y_m, 0.0))
+        else:
+            px, py = body.position
+            poses.append(Pose(px, py, body.angle))
+    return poses
+
+
 # --------------------------------------------------------------------------- backend
 
 
@@ -224,12 +523,7 @@ class PhysicsBackend:
         n = spec.contacts_per_track
         xs = [float(x) for x in layout.x_m[:n]]
         loads = [float(f) for f in layout.loads_n]
-        self._contacts = [
-            (float(x), float(y), int(side), float(load))
-            for x, y, side, load in zip(
-                layout.x_m, layout.y_m, layout.side, layout.loads_n, strict=True
-            )
-        ]
+        self._contacts = contact_points(spec)
         # Both tracks have their points at the same x; keep (x_k, N_left_k, N_right_k).
         self._rows = tuple(zip(xs, loads[:n], loads[n:], strict=True))
         self._load_left = math.fsum(loads[:n])
@@ -347,33 +641,12 @@ class PhysicsBackend:
 
     def state(self) -> RobotState:
         """Return the current true state; the twist is that of the geometric centre."""
-        body = self._body
-        px, py = body.position
-        vwx, vwy = body.velocity
-        co, si = body.rotation_vector
-        w = body.angular_velocity
-        spec = self._spec
-        return RobotState(
-            t=self._steps * self.dt,
-            pose=Pose(px, py, body.angle),
-            twist=Twist(
-                co * vwx + si * vwy + w * spec.com_offset_y_m,
-                co * vwy - si * vwx - w * spec.com_offset_x_m,
-                w,
-            ),
-            wheels=WheelSpeeds(self._wl, self._wr),
-        )
+        return robot_state(self._body, self._spec, self._steps * self.dt,
+                           WheelSpeeds(self._wl, self._wr))
 
     def rock_poses(self) -> list[Pose]:
         """Return the rocks' current poses, in the order of the level's stone list."""
-        poses = []
-        for rock, body in zip(self._rock_specs, self._rock_bodies, strict=True):
-            if body is None:
-                poses.append(Pose(rock.x_m, rock.y_m, 0.0))
-            else:
-                px, py = body.position
-                poses.append(Pose(px, py, body.angle))
-        return poses
+        return rock_poses(self._rock_specs, self._rock_bodies)
 
     # ------------------------------------------------------------------ extras
 
@@ -395,8 +668,8 @@ class PhysicsBackend:
     ) -> tuple[float, float, float]:
         """Net track force (body frame) [N] and torque about the CoG [N m], point by point.
 
-        The reference form of the recipe, used while the footprint overlaps a bump (it
-        tests every contact point against the overlapping bumps) and by the tests.
+        :func:`track_wrench` with the bumps the footprint overlaps now; used while it
+        overlaps one (``advance`` inlines the flat case) and by the tests.
 
         Args:
             vx: body-frame surge of the geometric centre [m/s].
@@ -406,168 +679,51 @@ class PhysicsBackend:
             v_right: right belt speed R W_r [m/s].
 
         """
-        spec = self._spec
-        mux, muy, eps = spec.mu_long, spec.mu_lat, spec.slip_epsilon_mps
-        f_r = spec.rolling_resistance
-        cgx, cgy = spec.com_offset_x_m, spec.com_offset_y_m
-        bumps = [self._bumps[i] for i in self._on_bumps]
-        if bumps:
-            body = self._body
-            px, py = body.position
-            co, si = body.rotation_vector
-        contacts = self._contacts
-        loads = [c[3] for c in contacts]
-        scales = [1.0] * len(contacts)
-        pushes = [(0.0, 0.0)] * len(contacts)
-        if bumps:
-            # Which contacts stand on a bump, how high (as a fraction of its height), and
-            # the horizontal unit vector away from its centre (body frame).
-            lifted: dict[int, tuple[int, float]] = {}  # side -> (contact, height fraction)
-            slopes: dict[int, float] = {}
-            for k, (xk, yk, side, _load) in enumerate(contacts):
-                for bump in bumps:
-                    dx = px + co * xk - si * yk - bump.x_m
-                    dy = py + si * xk + co * yk - bump.y_m
-                    rho = math.hypot(dx, dy)
-                    if rho < bump.radius_m:
-                        scales[k] = bump.friction_scale
-                        fraction = bump_height(rho, bump.radius_m, bump.height_m) / bump.height_m
-                        if side not in lifted or fraction > lifted[side][1]:
-                            lifted[side] = (k, fraction)
-                        if rho > 0.0:
-                            slopes[k] = bump_slope(rho, bump.radius_m, bump.height_m)
-                            pushes[k] = ((co * dx + si * dy) / rho, (-si * dx + co * dy) / rho)
-                        break
-            # A track that climbs a stone pivots on it: the stone's contact takes the
-            # fraction q of the rest of the track's load (q = h(rho)/h, 1 on the top),
-            # the track's other contacts keep 1 - q of theirs (lost load and traction).
-            for side, (top, q) in lifted.items():
-                moved = 0.0
-                for k, c in enumerate(contacts):
-                    if c[2] == side and k != top:
-                        moved += q * loads[k]
-                        loads[k] *= 1.0 - q
-                loads[top] += moved
-            for k, slope in slopes.items():
-                # The ground's reaction tilts away from the bump's centre: the jolt.
-                pushes[k] = (loads[k] * slope * pushes[k][0], loads[k] * slope * pushes[k][1])
-        fx = fy = tq = 0.0
-        for k, (xk, yk, side, _nominal) in enumerate(contacts):
-            load = loads[k]
-            ux = vx - w * yk
-            uy = vy + w * xk
-            slip_x = ux - (v_left if side == 0 else v_right)
-            push_x, push_y = pushes[k]
-            fkx, fky = contact_friction(slip_x, uy, scales[k] * load, mux, muy, eps)
-            fkx += rolling_resistance(ux, load, f_r, eps) + push_x
-            fky += push_y
-            fx += fkx
-            fy += fky
-            tq += (xk - cgx) * fky - (yk - cgy) * fkx
-        return fx, fy, tq
+        body = self._body
+        return track_wrench(
+            self._spec, self._contacts, vx, vy, w, v_left, v_right,
+            [self._bumps[i] for i in self._on_bumps], body.position, body.rotation_vector,
+        )
 
     def _build_space(self, pose: Pose) -> None:
-        spec, arena = self._spec, self._level.arena
-        space = pymunk.Space()
-        space.gravity = (0.0, 0.0)
-        space.damping = 1.0
-        space.collision_slop = COLLISION_SLOP_M
-
-        body = pymunk.Body(spec.mass_kg, spec.moment_of_inertia)
-        body.center_of_gravity = (spec.com_offset_x_m, spec.com_offset_y_m)
-        body.position = (pose.x, pose.y)
-        body.angle = pose.theta
-        shape = pymunk.Poly.create_box(body, (spec.length_m, spec.width_m))
-        shape.friction = BUMPER_FRICTION
-        shape.elasticity = 0.0
-        shape.collision_type = _ROBOT
-        space.add(body, shape)
-
-        static = space.static_body
-        if arena.walls:
-            w, h, t = arena.width_m, arena.height_m, WALL_THICKNESS_M
-            # Segment centre lines one thickness outside, so the faces lie on the arena edge.
-            corners = [(-t, -t), (w + t, -t), (w + t, h + t), (-t, h + t)]
-            for i in range(4):
-                wall = pymunk.Segment(static, corners[i], corners[(i + 1) % 4], t)
-                wall.friction = BUMPER_FRICTION
-                wall.elasticity = 0.0
-                wall.collision_type = _WALL
-                space.add(wall)
+        space = new_space()
+        body, _shape = add_robot(space, self._spec, pose)
+        add_walls(space, self._level.arena)
 
         rock_bodies: list[pymunk.Body | None] = []
         bump_index: dict[pymunk.Shape, int] = {}
         for stone in self._level.stones:
             if isinstance(stone, Rock):
-                rock_bodies.append(self._add_rock(space, stone))
+                rock_bodies.append(add_rock(space, stone)[0])
             else:
-                bump = pymunk.Circle(static, stone.radius_m, (stone.x_m, stone.y_m))
-                bump.sensor = True
-                bump.collision_type = _BUMP
-                space.add(bump)
-                bump_index[bump] = len(bump_index)  # index into self._bumps
+                bump_index[add_bump_sensor(space, stone)] = len(bump_index)  # into self._bumps
 
         # Closures over this space's own lists: a discarded space that reports its last
         # separations while being freed cannot touch the next space's bookkeeping.
         touching: list[pymunk.Shape] = []
         on_bumps: list[int] = []
 
-        def other(arbiter: pymunk.Arbiter) -> pymunk.Shape:
-            # The shape that is not the robot (pymunk may report the pair in either
-            # order, e.g. while a space is being freed).
-            first, second = arbiter.shapes
-            return second if first.collision_type == _ROBOT else first
-
         def touch_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
-            touching.append(other(arbiter))
+            touching.append(non_robot_shape(arbiter))
 
         def touch_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
-            shape = other(arbiter)
+            shape = non_robot_shape(arbiter)
             if shape in touching:
                 touching.remove(shape)
 
         def bump_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
-            on_bumps.append(bump_index[other(arbiter)])
+            on_bumps.append(bump_index[non_robot_shape(arbiter)])
 
         def bump_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
-            index = bump_index.get(other(arbiter))
+            index = bump_index.get(non_robot_shape(arbiter))
             if index in on_bumps:
                 on_bumps.remove(index)
 
-        for kind in (_WALL, _ROCK):
-            space.on_collision(_ROBOT, kind, begin=touch_begin, separate=touch_separate)
-        space.on_collision(_ROBOT, _BUMP, begin=bump_begin, separate=bump_separate)
+        for kind in (COLLISION_WALL, COLLISION_ROCK):
+            space.on_collision(COLLISION_ROBOT, kind, begin=touch_begin, separate=touch_separate)
+        space.on_collision(COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin,
+                           separate=bump_separate)
 
         self._space, self._body = space, body
         self._rock_bodies = rock_bodies
         self._touching, self._on_bumps = touching, on_bumps
-
-    @staticmethod
-    def _add_rock(space: pymunk.Space, rock: Rock) -> pymunk.Body | None:
-        """Add a rock; returns its body, or None for an immovable (static) rock."""
-        if rock.mass_kg == 0.0:
-            shape = pymunk.Circle(space.static_body, rock.radius_m, (rock.x_m, rock.y_m))
-            body = None
-        else:
-            body = pymunk.Body(
-                rock.mass_kg, pymunk.moment_for_circle(rock.mass_kg, 0.0, rock.radius_m)
-            )
-            body.position = (rock.x_m, rock.y_m)
-            shape = pymunk.Circle(body, rock.radius_m)
-            space.add(body)
-            # Ground friction (pymunk's examples/tank.py): velocity-only joints to the
-            # static body whose force limits are the sliding friction force, mu m g, and
-            # torque, (2/3) mu m g r for a uniformly loaded disc.
-            weight = rock.mu_ground * rock.mass_kg * GRAVITY
-            pivot = pymunk.PivotJoint(space.static_body, body, (0.0, 0.0), (0.0, 0.0))
-            pivot.max_bias = 0.0
-            pivot.max_force = weight
-            gear = pymunk.GearJoint(space.static_body, body, 0.0, 1.0)
-            gear.max_bias = 0.0
-            gear.max_force = 2.0 / 3.0 * weight * rock.radius_m
-            space.add(pivot, gear)
-        shape.friction = BUMPER_FRICTION
-        shape.elasticity = 0.0
-        shape.collision_type = _ROCK
-        space.add(shape)
-        return body
