@@ -36,12 +36,13 @@ def pytest_terminal_summary(terminalreporter: Any) -> None:
     terminalreporter.section("physics steps per second (medians)")
     for name, rate in RESULTS.items():
         write(f"{name:>12}: {rate:12,.0f} steps/s")
+    runs = [name for name in RESULTS if name.startswith("run ")]
     pairs = [("bare", "advance"), ("bare", "runner"), ("bare, alt.", "advance, alt."),
-             ("bare", "run smc1"), ("bare", "run icr-smc")]
+             *(("bare", name) for name in runs)]
     for bare, name in pairs:
         if bare in RESULTS and name in RESULTS:
-            write(f"{bare} / {name}: {RESULTS[bare] / RESULTS[name]:.2f} (goal <= 2.4)")
-    for name in ("runner", "run smc1", "run icr-smc"):
+            write(f"{name} cost / {bare} cost: {RESULTS[bare] / RESULTS[name]:.2f} (goal <= 2.4)")
+    for name in ("runner", *runs):
         if name in RESULTS:
             verdict = "met" if RESULTS[name] >= 1e5 else "MISSED"
             write(f"{name} goal >= 100,000 steps/s: {verdict}")

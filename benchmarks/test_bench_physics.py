@@ -161,19 +161,22 @@ def test_ratio_interleaved(
     assert ratio > 0.0
 
 
+@pytest.mark.parametrize("level_name", ["paper-circle", "paper-circle-stones"])
 @pytest.mark.parametrize("controller", ["smc1", "icr-smc"])
-def test_whole_run(benchmark: Any, record_steps: Any, controller: str) -> None:
-    """A real headless run: the paper's circle (60 s at 500 Hz), the controller at 50 Hz,
-    the reference, the log, the summary; no files (those are written once, after)."""
+def test_whole_run(benchmark: Any, record_steps: Any, controller: str, level_name: str) -> None:
+    """A real headless run of the paper's circle (60 s at 500 Hz), the controller at 50 Hz,
+    the reference, the log, the summary; no files (those are written once, after). With
+    stones, the robot's footprint is over a bump 20 % of the time (the exact, slower
+    per-contact path)."""
     from sandbox.level import load_level
     from sandbox.runner import run_level
     from tests.conftest import LEVELS
 
-    level = load_level(LEVELS / "paper-circle-stones.toml")
+    level = load_level(LEVELS / f"{level_name}.toml")
     run_level(level, controller=controller, plots=False)  # warm caches (ICR identification)
     result = benchmark.pedantic(
         lambda: run_level(level, controller=controller, plots=False), rounds=7, iterations=1
     )
     steps = result.summary["physics_steps"]
     assert steps == 30000
-    record_steps(f"run {controller}", benchmark, steps)
+    record_steps(f"run {level_name} {controller}", benchmark, steps)

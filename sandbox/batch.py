@@ -36,11 +36,13 @@ from sandbox.backends.physics import (
     COLLISION_BUMP,
     COLLISION_ROBOT,
     COLLISION_ROCK,
+    COLLISION_TRACK,
     COLLISION_WALL,
     Contact,
     add_bump_sensor,
     add_robot,
     add_rock,
+    add_track_sensors,
     add_walls,
     check_stability,
     contact_points,
@@ -333,6 +335,8 @@ class BatchPhysics:
         bodies = []
         for i, (spec, pose) in enumerate(zip(self._specs, poses, strict=True)):
             body, shape = add_robot(space, spec, pose, robot_filter)
+            for sensor in add_track_sensors(space, body, spec, robot_filter):
+                owner[sensor] = frozenset((i,))
             owner[shape] = frozenset((i,))
             bodies.append(body)
         add_walls(space, self.levels[0].arena)
@@ -381,7 +385,8 @@ class BatchPhysics:
 
         def robot_of(arbiter: pymunk.Arbiter) -> int:
             a, b = arbiter.shapes
-            return next(iter(owner[a if a.collision_type == COLLISION_ROBOT else b]))
+            mine = a if a.collision_type in (COLLISION_ROBOT, COLLISION_TRACK) else b
+            return next(iter(owner[mine]))
 
         def wall_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
             touching[robot_of(arbiter)] += 1
@@ -422,7 +427,7 @@ class BatchPhysics:
                 if not mine:
                     on_bumps.pop(robot, None)
 
-        space.on_collision(COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin,
+        space.on_collision(COLLISION_TRACK, COLLISION_BUMP, begin=bump_begin,
                            separate=bump_separate)
         space.on_collision(COLLISION_ROBOT, COLLISION_WALL, begin=wall_begin,
                            separate=wall_separate)

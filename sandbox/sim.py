@@ -91,7 +91,8 @@ def command_to_wheels(command: Command, level: Level) -> WheelSpeeds:
             f"expected a TwistCommand or WheelSpeeds, got {type(command).__name__}"
         )
     for value in values:
-        if not isinstance(value, numbers.Real) or not math.isfinite(value):
+        numeric = type(value) is float or isinstance(value, numbers.Real)
+        if not numeric or not math.isfinite(value):
             raise CommandError(f"non-finite or non-numeric value in {command!r}")
     if wheels is None:
         assert isinstance(command, TwistCommand)
@@ -207,7 +208,7 @@ class Simulation:
         wheels = command_to_wheels(command, self.level)
         state, ref, reading = self._state, self._reference, self._reading
         pose = state.pose
-        err = TrackingError.between(pose, ref.pose)
+        err = TrackingError.between(pose, Pose(ref.x, ref.y, ref.theta))
         self.log.append(
             (
                 self.time,

@@ -23,12 +23,13 @@ body coordinates; ``body.velocity`` is the velocity of the centre of mass and to
 act about it.
 
 Stones: a *bump* is a sensor circle; pymunk's broadphase reports (begin/separate) when
-the robot's footprint overlaps it, and only then are the contact points tested against
-it. A track that climbs a bump pivots on it: the contact on the bump takes the fraction
-q = h(rho)/h of the rest of that track's load (all of it on the top), the track's other
-contacts keep 1 - q of theirs, so the track loses traction; the contact on the bump grips
-less (``friction_scale``, the tape) and is pushed away from the bump's centre by its load
-times the local slope of the profile h(rho) = h cos^2(pi rho / 2R) (the jolt).
+a track's contact line (a sensor segment) overlaps it, and only then are the contact
+points tested against it. A track that climbs a bump pivots on it: the contact on the
+bump takes the fraction q = h(rho)/h of the rest of that track's load (all of it on the
+top), the track's other contacts keep 1 - q of theirs, so the track loses traction; the
+contact on the bump grips less (``friction_scale``, the tape) and is pushed away from the
+bump's centre by its load times the local slope of the profile h(rho) = h cos^2(pi rho / 2R)
+(the jolt).
 A *rock* is a pymunk circle: static when its mass is 0, otherwise a dynamic body held by
 ground friction through a pivot joint and a gear joint with ``max_bias = 0`` and a finite
 ``max_force`` (pymunk's ``examples/tank.py``).
@@ -66,7 +67,7 @@ BUMPER_FRICTION = 0.5
 COLLISION_SLOP_M = 2e-4
 """Allowed overlap between colliding shapes [m] (pymunk's default, 0.1, assumes pixels)."""
 
-COLLISION_ROBOT, COLLISION_WALL, COLLISION_ROCK, COLLISION_BUMP = 1, 2, 3, 4
+COLLISION_ROBOT, COLLISION_WALL, COLLISION_ROCK, COLLISION_BUMP, COLLISION_TRACK = 1, 2, 3, 4, 5
 """pymunk collision types of the robot, the walls, the rocks and the bump sensors."""
 
 Contact = tuple[float, float, int, float]
@@ -383,6 +384,32 @@ def add_robot(
     return body, shape
 
 
+def add_track_sensors(
+    space: pymunk.Space,
+    body: pymunk.Body,
+    spec: RobotSpec,
+    shape_filter: pymunk.ShapeFilter | None = None,
+) -> list[pymunk.Shape]:
+    """Add the two tracks' contact lines as sensor segments (``COLLISION_TRACK``).
+
+    Every contact point lies on one of these lines (y = +-c, |x| <= L/2), so a bump can
+    only be under a contact while pymunk reports it overlapping a line: the exact
+    per-contact bump test runs only then, not whenever the body's box overlaps a bump.
+    They have no mass and produce no collision response.
+    """
+    half, c = 0.5 * spec.track_contact_length_m, spec.half_gauge_m
+    sensors: list[pymunk.Shape] = []
+    for y in (c, -c):
+        segment = pymunk.Segment(body, (-half, y), (half, y), 0.0)
+        segment.sensor = True
+        segment.collision_type = COLLISION_TRACK
+        if shape_filter is not None:
+            segment.filter = shape_filter
+        sensors.append(segment)
+    space.add(*sensors)
+    return sensors
+
+
 def add_walls(space: pymunk.Space, arena: Arena) -> None:
     """Add the arena's four walls (if it has walls), faces on its edges, outside it.
 
@@ -458,7 +485,7 @@ def non_robot_shape(arbiter: pymunk.Arbiter) -> pymunk.Shape:
     pymunk may report the pair in either order (e.g. while a space is being freed).
     """
     first, second = arbiter.shapes
-    return second if first.collision_type == COLLISION_ROBOT else first
+    return second if first.collision_type in (COLLISION_ROBOT, COLLISION_TRACK) else first
 
 
 def robot_state(body: pymunk.Body, spec: RobotSpec, t: float, wheels: WheelSpeeds) -> RobotState:
@@ -688,6 +715,7 @@ class PhysicsBackend:
     def _build_space(self, pose: Pose) -> None:
         space = new_space()
         body, _shape = add_robot(space, self._spec, pose)
+        add_track_sensors(space, body, self._spec)
         add_walls(space, self._level.arena)
 
         rock_bodies: list[pymunk.Body | None] = []
@@ -721,7 +749,7 @@ class PhysicsBackend:
 
         for kind in (COLLISION_WALL, COLLISION_ROCK):
             space.on_collision(COLLISION_ROBOT, kind, begin=touch_begin, separate=touch_separate)
-        space.on_collision(COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin,
+        space.on_collision(COLLISION_TRACK, COLLISION_BUMP, begin=bump_begin,
                            separate=bump_separate)
 
         self._space, self._body = space, body
