@@ -335,8 +335,8 @@ class BatchPhysics:
         bodies = []
         for i, (spec, pose) in enumerate(zip(self._specs, poses, strict=True)):
             body, shape = add_robot(space, spec, pose, robot_filter)
-            for sensor in add_track_sensors(space, body, spec, robot_filter):
-                owner[sensor] = frozenset((i,))
+            for track in add_track_sensors(space, body, spec, robot_filter):
+                owner[track] = frozenset((i,))
             owner[shape] = frozenset((i,))
             bodies.append(body)
         add_walls(space, self.levels[0].arena)

@@ -272,9 +272,10 @@ def cmd_frames(args: argparse.Namespace) -> int:
     path = resolve_level(args.level)
     level = load_level(path, args.set or [])
     out = Path(args.out)
-    result = run_level(level, controller=args.controller, backend=args.backend, seed=args.seed,
-                       duration_s=args.duration, plots=False, progress=not args.quiet,
-                       level_file=str(path), frames_dir=out)
+    result = run_level(level, controller=args.controller,
+                       params=parse_params(args.param or []), backend=args.backend,
+                       seed=args.seed, duration_s=args.duration, plots=False,
+                       progress=not args.quiet, level_file=str(path), frames_dir=out)
     frames = len(list(out.glob("frame_*.png")))
     print(f"{frames} frames ({level.sensor.camera.width_px} x {level.sensor.camera.height_px} "
           f"px, {level.sensor.camera.fps:g} fps) and frames.csv -> {out}")
@@ -282,6 +283,23 @@ def cmd_frames(args: argparse.Namespace) -> int:
 
 
 # ------------------------------------------------------------------------------ parser
+
+
+def add_run_options(parser: argparse.ArgumentParser) -> None:
+    """LEVEL and the options of every command that runs one level (run, frames, play)."""
+    parser.add_argument("level", help="a level file, or the name of a shipped level")
+    parser.add_argument("--controller", "-c", help="controller (default: the level's): a "
+                        "registered name, path/to/file.py:Class or package.module:Class")
+    parser.add_argument("--param", "-p", action="append", metavar="NAME=VALUE",
+                        help="controller parameter")
+    parser.add_argument("--backend", "-b", default="physics",
+                        help="physics (default) or kinematic")
+    parser.add_argument("--seed", type=int, help="random seed (default: the level's)")
+    parser.add_argument("--duration", type=float, metavar="S", help="run length [s]")
+    parser.add_argument(
+        "--set", action="append", metavar="KEY=VALUE",
+        help="override a level field by dotted path, e.g. robot.com_offset_x_m=0.02",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -300,20 +318,7 @@ def build_parser() -> argparse.ArgumentParser:
         "errors.png into --out. Exit code 0 when the level's pass criteria hold, 1 when "
         "they do not, 2 on bad input, 3 when the run stopped early.",
     )
-    run.add_argument("level", help="a level file, or the name of a shipped level")
-    run.add_argument("--controller", "-c", help="controller name (default: the level's)")
-    run.add_argument(
-        "--param", "-p", action="append", metavar="NAME=VALUE", help="controller parameter"
-    )
-    run.add_argument(
-        "--backend", "-b", default="physics", help="physics (default) or kinematic"
-    )
-    run.add_argument("--seed", type=int, help="random seed (default: the level's)")
-    run.add_argument("--duration", type=float, metavar="S", help="run length [s]")
-    run.add_argument(
-        "--set", action="append", metavar="KEY=VALUE",
-        help="override a level field by dotted path, e.g. robot.com_offset_x_m=0.02",
-    )
+    add_run_options(run)
     run.add_argument("--out", "-o", metavar="DIR", help="output folder (default: runs/NAME)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     run.add_argument("--video", metavar="FILE", help="record the overhead camera's view "
@@ -391,13 +396,8 @@ def build_parser() -> argparse.ArgumentParser:
         "a PNG, with frames.csv giving the true pose at each frame time (for developing "
         "vision code).",
     )
-    frm.add_argument("level", help="a level file, or the name of a shipped level")
+    add_run_options(frm)
     frm.add_argument("--out", "-o", required=True, metavar="DIR", help="output folder")
-    frm.add_argument("--controller", "-c", help="controller name (default: the level's)")
-    frm.add_argument("--backend", "-b", default="physics", help="physics (default) or kinematic")
-    frm.add_argument("--seed", type=int, help="random seed (default: the level's)")
-    frm.add_argument("--duration", type=float, metavar="S", help="run length [s]")
-    frm.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a field")
     frm.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     frm.set_defaults(func=cmd_frames)
 

@@ -40,15 +40,9 @@ def add_play_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
         "against every registered controller's on the same level. Press H in the window "
         "for the keys. At the end the outputs of `skidsteer run` are written to --out.",
     )
-    play.add_argument("level", help="a level file, or the name of a shipped level")
-    play.add_argument("--controller", "-c", help="controller name (default: the level's)")
-    play.add_argument("--param", "-p", action="append", metavar="NAME=VALUE",
-                      help="controller parameter")
-    play.add_argument("--backend", "-b", default="physics", help="physics (default) or kinematic")
-    play.add_argument("--seed", type=int, help="random seed (default: the level's)")
-    play.add_argument("--duration", type=float, metavar="S", help="run length [s]")
-    play.add_argument("--set", action="append", metavar="KEY=VALUE",
-                      help="override a level field by dotted path")
+    from sandbox.cli import add_run_options
+
+    add_run_options(play)
     play.add_argument("--manual", action="store_true",
                       help="play it yourself: autopilot off, ranked against the controllers")
     play.add_argument("--record", metavar="FILE", help="record the session's inputs (JSON)")
