@@ -38,7 +38,7 @@ def pytest_terminal_summary(terminalreporter: Any) -> None:
         write(f"{name:>12}: {rate:12,.0f} steps/s")
     runs = [name for name in RESULTS if name.startswith("run ")]
     pairs = [("bare", "advance"), ("bare", "runner"), ("bare, alt.", "advance, alt."),
-             *(("bare", name) for name in runs)]
+             *((f"bare ({name[4:]})", name) for name in runs)]
     for bare, name in pairs:
         if bare in RESULTS and name in RESULTS:
             write(f"{name} cost / {bare} cost: {RESULTS[bare] / RESULTS[name]:.2f} (goal <= 2.4)")

@@ -163,20 +163,43 @@ def test_ratio_interleaved(
 
 @pytest.mark.parametrize("level_name", ["paper-circle", "paper-circle-stones"])
 @pytest.mark.parametrize("controller", ["smc1", "icr-smc"])
-def test_whole_run(benchmark: Any, record_steps: Any, controller: str, level_name: str) -> None:
+def test_whole_run(
+    benchmark: Any, backend: PhysicsBackend, results: dict[str, float], controller: str,
+    level_name: str,
+) -> None:
     """A real headless run of the paper's circle (60 s at 500 Hz), the controller at 50 Hz,
-    the reference, the log, the summary; no files (those are written once, after). With
-    stones, the robot's footprint is over a bump 20 % of the time (the exact, slower
-    per-contact path)."""
+    the reference, the log, the summary; no files (those are written once, after).
+
+    Each round times a bare pymunk loop of the same 30,000 steps and then the run, so
+    that the machine's load changes hit both; the ratio is of the two medians. With
+    stones the robot's box is over a bump for part of the run (the exact per-contact
+    path runs while a bump can be under a track).
+    """
     from sandbox.level import load_level
     from sandbox.runner import run_level
     from tests.conftest import LEVELS
 
     level = load_level(LEVELS / f"{level_name}.toml")
     run_level(level, controller=controller, plots=False)  # warm caches (ICR identification)
-    result = benchmark.pedantic(
-        lambda: run_level(level, controller=controller, plots=False), rounds=7, iterations=1
+    times: dict[str, list[float]] = {"bare": [], "run": []}
+    steps: list[int] = []
+
+    def pair() -> None:
+        bare_setup(backend)
+        t0 = time.perf_counter()
+        for _ in range(30000 // STEPS):
+            bare_loop(backend)
+        times["bare"].append(time.perf_counter() - t0)
+        result = run_level(level, controller=controller, plots=False)
+        times["run"].append(result.summary["wall_time_s"])
+        steps.append(result.summary["physics_steps"])
+
+    benchmark.pedantic(pair, rounds=9, warmup_rounds=1, iterations=1)
+    assert set(steps) == {30000}
+    bare = statistics.median(times["bare"][1:])
+    run = statistics.median(times["run"][1:])
+    benchmark.extra_info.update(
+        bare_steps_per_s=30000 / bare, run_steps_per_s=30000 / run, ratio=run / bare
     )
-    steps = result.summary["physics_steps"]
-    assert steps == 30000
-    record_steps(f"run {level_name} {controller}", benchmark, steps)
+    results[f"bare ({level_name} {controller})"] = 30000 / bare
+    results[f"run {level_name} {controller}"] = 30000 / run

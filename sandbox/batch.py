@@ -36,14 +36,13 @@ from sandbox.backends.physics import (
     COLLISION_BUMP,
     COLLISION_ROBOT,
     COLLISION_ROCK,
-    COLLISION_TRACK,
     COLLISION_WALL,
     Contact,
     add_bump_sensor,
     add_robot,
     add_rock,
-    add_track_sensors,
     add_walls,
+    bumps_under_tracks,
     check_stability,
     contact_points,
     new_space,
@@ -300,11 +299,15 @@ class BatchPhysics:
                 # physics backend) takes the physics backend's own point-by-point form.
                 for i in sorted(on_bumps):
                     body = bodies[i]
-                    fx[i], fy[i], tq[i] = track_wrench(
-                        specs[i], contacts[i], float(vx[i]), float(vy[i]), float(w[i]),
-                        float(vl[i]), float(vr[i]), [bumps[i][j] for j in on_bumps[i]],
-                        body.position, body.rotation_vector,
+                    rotation = body.rotation_vector  # as the physics backend reads it
+                    near = bumps_under_tracks(
+                        specs[i], [bumps[i][j] for j in on_bumps[i]], body.position, rotation
                     )
+                    if near:
+                        fx[i], fy[i], tq[i] = track_wrench(
+                            specs[i], contacts[i], float(vx[i]), float(vy[i]), float(w[i]),
+                            float(vl[i]), float(vr[i]), near, body.position, rotation,
+                        )
             out[:n, 0] = co * fx - si * fy
             out[:n, 1] = si * fx + co * fy
             out[:n, 2] = tq
@@ -335,8 +338,6 @@ class BatchPhysics:
         bodies = []
         for i, (spec, pose) in enumerate(zip(self._specs, poses, strict=True)):
             body, shape = add_robot(space, spec, pose, robot_filter)
-            for track in add_track_sensors(space, body, spec, robot_filter):
-                owner[track] = frozenset((i,))
             owner[shape] = frozenset((i,))
             bodies.append(body)
         add_walls(space, self.levels[0].arena)
@@ -385,8 +386,7 @@ class BatchPhysics:
 
         def robot_of(arbiter: pymunk.Arbiter) -> int:
             a, b = arbiter.shapes
-            mine = a if a.collision_type in (COLLISION_ROBOT, COLLISION_TRACK) else b
-            return next(iter(owner[mine]))
+            return next(iter(owner[a if a.collision_type == COLLISION_ROBOT else b]))
 
         def wall_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
             touching[robot_of(arbiter)] += 1
@@ -427,7 +427,7 @@ class BatchPhysics:
                 if not mine:
                     on_bumps.pop(robot, None)
 
-        space.on_collision(COLLISION_TRACK, COLLISION_BUMP, begin=bump_begin,
+        space.on_collision(COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin,
                            separate=bump_separate)
         space.on_collision(COLLISION_ROBOT, COLLISION_WALL, begin=wall_begin,
                            separate=wall_separate)

@@ -7,15 +7,13 @@ camera rendered and read back with OpenCV) lives in ``sandbox.vision``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 from sandbox.backends import RobotState
 from sandbox.types import Pose
 
 
-@dataclass(frozen=True, slots=True)
-class SensorReading:
+class SensorReading(NamedTuple):
     """One pose estimate.
 
     Attributes:

@@ -178,12 +178,8 @@ class Simulation:
         self._reading = self.sensor.measure(state, self.backend.rock_poses())
         self._reference = self.trajectory.sample(self.time)
         self._obs = Observation(
-            t=self.time,
-            dt=self.control_dt,
-            pose=self._reading.pose,
-            reference=self._reference,
-            wheel_speeds=state.wheels,
-            pose_fresh=self._reading.fresh,
+            self.time, self.control_dt, self._reading.pose, self._reference, state.wheels,
+            self._reading.fresh,
         )
         return self._obs
 

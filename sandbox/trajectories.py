@@ -88,20 +88,8 @@ def _moving(
     u_d = math.sqrt(speed_sq)  # eq. (10)
     r_d = (ddy * dx - ddx * dy) / speed_sq if speed_sq > 0.0 else 0.0  # eq. (11)
     du_d = (dx * ddx + dy * ddy) / u_d if u_d > 0.0 else 0.0
-    return ReferenceSample(
-        t=t,
-        x=x,
-        y=y,
-        theta=theta,
-        dx=dx,
-        dy=dy,
-        ddx=ddx,
-        ddy=ddy,
-        u_d=u_d,
-        v_d=0.0,
-        r_d=r_d,
-        du_d=du_d,
-    )
+    # positional: the hot path of every control step (fields in ReferenceSample's order)
+    return ReferenceSample(t, x, y, theta, dx, dy, ddx, ddy, u_d, 0.0, r_d, du_d)
 
 
 def _held(t: float, x: float, y: float, theta: float) -> ReferenceSample:

@@ -4,17 +4,21 @@ Frames (ERRATA section 4, the paper's Fig. 1): the world frame has x to the righ
 y up (arena metres, origin in the arena's lower-left corner); the body frame has x
 forward and y to the left; headings are counter-clockwise from the world x axis and are
 *unwrapped* (they run over (-inf, inf), as the paper's heading sub-routine does).
+
+The value types are typed ``NamedTuple``s rather than frozen dataclasses: just as
+immutable, but a control step builds about a dozen of them, and a ``NamedTuple`` is built
+three to seven times faster (a 12-field ``ReferenceSample``: 0.4 us against 2.4 us), which
+the speed goal of a headless run needs.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from enum import StrEnum
+from typing import NamedTuple
 
 
-@dataclass(frozen=True, slots=True)
-class Pose:
+class Pose(NamedTuple):
     """A planar pose in the world frame.
 
     Attributes:
@@ -28,8 +32,7 @@ class Pose:
     theta: float
 
 
-@dataclass(frozen=True, slots=True)
-class Twist:
+class Twist(NamedTuple):
     """A body-frame velocity: surge u, sway v, yaw rate r (the paper's eq. 3).
 
     Attributes:
@@ -43,8 +46,7 @@ class Twist:
     r: float
 
 
-@dataclass(frozen=True, slots=True)
-class WheelSpeeds:
+class WheelSpeeds(NamedTuple):
     """Angular speeds of the two driving wheels (sprockets) [rad/s], positive forward."""
 
     left: float
@@ -63,8 +65,7 @@ class WheelMapping(StrEnum):
     SIGNED = "signed"
 
 
-@dataclass(frozen=True, slots=True)
-class TwistCommand:
+class TwistCommand(NamedTuple):
     """A controller's command as a body twist, mapped to wheels by eq. (18)-(19).
 
     Attributes:
@@ -85,8 +86,7 @@ Command = TwistCommand | WheelSpeeds
 """What a controller returns: a body twist to map, or wheel angular speeds directly."""
 
 
-@dataclass(frozen=True, slots=True)
-class ReferenceSample:
+class ReferenceSample(NamedTuple):
     """The reference trajectory at one instant, with the derivatives controllers need.
 
     The reference heading is the tangent direction, so the reference moves as a unicycle
@@ -124,8 +124,7 @@ class ReferenceSample:
         return Pose(self.x, self.y, self.theta)
 
 
-@dataclass(frozen=True, slots=True)
-class Observation:
+class Observation(NamedTuple):
     """What a controller receives at every control step.
 
     Attributes:
@@ -146,8 +145,7 @@ class Observation:
     pose_fresh: bool = True
 
 
-@dataclass(frozen=True, slots=True)
-class TrackingError:
+class TrackingError(NamedTuple):
     """The tracking error in the robot's frame, eq. (5)-(6): e = R(theta)(eta - eta_d).
 
     Attributes:

@@ -13,8 +13,7 @@ saturated) and asks it to advance a number of fixed physics steps; the wheel spe
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -23,8 +22,7 @@ from sandbox.registry import Registry
 from sandbox.types import Pose, Twist, WheelSpeeds
 
 
-@dataclass(frozen=True, slots=True)
-class RobotState:
+class RobotState(NamedTuple):
     """The true state of the robot.
 
     Attributes:

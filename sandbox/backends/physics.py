@@ -23,13 +23,12 @@ body coordinates; ``body.velocity`` is the velocity of the centre of mass and to
 act about it.
 
 Stones: a *bump* is a sensor circle; pymunk's broadphase reports (begin/separate) when
-a track's contact line (a sensor segment) overlaps it, and only then are the contact
-points tested against it. A track that climbs a bump pivots on it: the contact on the
-bump takes the fraction q = h(rho)/h of the rest of that track's load (all of it on the
-top), the track's other contacts keep 1 - q of theirs, so the track loses traction; the
-contact on the bump grips less (``friction_scale``, the tape) and is pushed away from the
-bump's centre by its load times the local slope of the profile h(rho) = h cos^2(pi rho / 2R)
-(the jolt).
+the robot's footprint overlaps it, and only then are the contact points tested against
+it. A track that climbs a bump pivots on it: the contact on the bump takes the fraction
+q = h(rho)/h of the rest of that track's load (all of it on the top), the track's other
+contacts keep 1 - q of theirs, so the track loses traction; the contact on the bump grips
+less (``friction_scale``, the tape) and is pushed away from the bump's centre by its load
+times the local slope of the profile h(rho) = h cos^2(pi rho / 2R) (the jolt).
 A *rock* is a pymunk circle: static when its mass is 0, otherwise a dynamic body held by
 ground friction through a pivot joint and a gear joint with ``max_bias = 0`` and a finite
 ``max_force`` (pymunk's ``examples/tank.py``).
@@ -67,7 +66,7 @@ BUMPER_FRICTION = 0.5
 COLLISION_SLOP_M = 2e-4
 """Allowed overlap between colliding shapes [m] (pymunk's default, 0.1, assumes pixels)."""
 
-COLLISION_ROBOT, COLLISION_WALL, COLLISION_ROCK, COLLISION_BUMP, COLLISION_TRACK = 1, 2, 3, 4, 5
+COLLISION_ROBOT, COLLISION_WALL, COLLISION_ROCK, COLLISION_BUMP = 1, 2, 3, 4
 """pymunk collision types of the robot, the walls, the rocks and the bump sensors."""
 
 Contact = tuple[float, float, int, float]
@@ -161,6 +160,38 @@ def contact_points(spec: RobotSpec) -> list[Contact]:
             layout.x_m, layout.y_m, layout.side, layout.loads_n, strict=True
         )
     ]
+
+
+def bumps_under_tracks(
+    spec: RobotSpec,
+    bumps: Sequence[Bump],
+    position: tuple[float, float],
+    rotation: tuple[float, float],
+) -> list[Bump]:
+    """The bumps, of those the robot's box overlaps, that can be under a track contact.
+
+    Every contact lies on a track line y = +-c, |x| <= L/2 (body frame); a bump whose
+    circle does not reach either line cannot be under one, and the exact per-contact
+    path (:func:`track_wrench` with bumps) is needed only for the bumps this returns.
+    Leaving the others out changes no contact's result.
+
+    Args:
+        spec: the robot.
+        bumps: bumps the robot's box overlaps.
+        position: the robot's geometric centre (x, y) [m].
+        rotation: (cos theta, sin theta) of its heading [-].
+    """
+    px, py = position
+    co, si = rotation
+    half, c = 0.5 * spec.track_contact_length_m, spec.half_gauge_m
+    near = []
+    for bump in bumps:
+        dx, dy = bump.x_m - px, bump.y_m - py
+        bx, by = co * dx + si * dy, co * dy - si * dx
+        radius = bump.radius_m
+        if abs(bx) < half + radius and (abs(by - c) < radius or abs(by + c) < radius):
+            near.append(bump)
+    return near
 
 
 def bump_contacts(
@@ -267,16 +298,19 @@ def track_wrench(
         loads = [c[3] for c in contacts]
         scales = [1.0] * len(contacts)
         pushes = [(0.0, 0.0)] * len(contacts)
+    # contact_friction and rolling_resistance, inlined: this runs every physics step while
+    # a bump is under a track.
+    eps2, inv_eps, tanh, sqrt = eps * eps, 1.0 / eps, math.tanh, math.sqrt
     fx = fy = tq = 0.0
     for k, (xk, yk, side, _nominal) in enumerate(contacts):
         load = loads[k]
         ux = vx - w * yk
         uy = vy + w * xk
         slip_x = ux - (v_left if side == 0 else v_right)
+        g = scales[k] * load / sqrt(slip_x * slip_x + uy * uy + eps2)
         push_x, push_y = pushes[k]
-        fkx, fky = contact_friction(slip_x, uy, scales[k] * load, mux, muy, eps)
-        fkx += rolling_resistance(ux, load, f_r, eps) + push_x
-        fky += push_y
+        fkx = -mux * slip_x * g - f_r * load * tanh(ux * inv_eps) + push_x
+        fky = -muy * uy * g + push_y
         fx += fkx
         fy += fky
         tq += (xk - cgx) * fky - (yk - cgy) * fkx
@@ -384,32 +418,6 @@ def add_robot(
     return body, shape
 
 
-def add_track_sensors(
-    space: pymunk.Space,
-    body: pymunk.Body,
-    spec: RobotSpec,
-    shape_filter: pymunk.ShapeFilter | None = None,
-) -> list[pymunk.Shape]:
-    """Add the two tracks' contact lines as sensor segments (``COLLISION_TRACK``).
-
-    Every contact point lies on one of these lines (y = +-c, |x| <= L/2), so a bump can
-    only be under a contact while pymunk reports it overlapping a line: the exact
-    per-contact bump test runs only then, not whenever the body's box overlaps a bump.
-    They have no mass and produce no collision response.
-    """
-    half, c = 0.5 * spec.track_contact_length_m, spec.half_gauge_m
-    sensors: list[pymunk.Shape] = []
-    for y in (c, -c):
-        segment = pymunk.Segment(body, (-half, y), (half, y), 0.0)
-        segment.sensor = True
-        segment.collision_type = COLLISION_TRACK
-        if shape_filter is not None:
-            segment.filter = shape_filter
-        sensors.append(segment)
-    space.add(*sensors)
-    return sensors
-
-
 def add_walls(space: pymunk.Space, arena: Arena) -> None:
     """Add the arena's four walls (if it has walls), faces on its edges, outside it.
 
@@ -485,7 +493,7 @@ def non_robot_shape(arbiter: pymunk.Arbiter) -> pymunk.Shape:
     pymunk may report the pair in either order (e.g. while a space is being freed).
     """
     first, second = arbiter.shapes
-    return second if first.collision_type in (COLLISION_ROBOT, COLLISION_TRACK) else first
+    return second if first.collision_type == COLLISION_ROBOT else first
 
 
 def robot_state(body: pymunk.Body, spec: RobotSpec, t: float, wheels: WheelSpeeds) -> RobotState:
@@ -498,14 +506,14 @@ def robot_state(body: pymunk.Body, spec: RobotSpec, t: float, wheels: WheelSpeed
     co, si = body.rotation_vector
     w = body.angular_velocity
     return RobotState(
-        t=t,
-        pose=Pose(px, py, body.angle),
-        twist=Twist(
+        t,
+        Pose(px, py, body.angle),
+        Twist(
             co * vwx + si * vwy + w * spec.com_offset_y_m,
             co * vwy - si * vwx - w * spec.com_offset_x_m,
             w,
         ),
-        wheels=wheels,
+        wheels,
     )
 
 
@@ -616,6 +624,7 @@ class PhysicsBackend:
         rows = self._rows
         body, step = self._body, self._space.step
         on_bumps, touching = self._on_bumps, self._touching
+        bumps, contacts = self._bumps, self._contacts
         sqrt, tanh = math.sqrt, math.tanh
         wl, wr = self._wl, self._wr
         contact_steps = self._contact_steps
@@ -630,8 +639,16 @@ class PhysicsBackend:
             # Body-frame velocity of the geometric centre (pymunk's is the CoG's).
             vx = co * vwx + si * vwy + w * cgy
             vy = co * vwy - si * vwx - w * cgx
-            if on_bumps:
-                fx, fy, tq = self._wrench(vx, vy, w, radius * wl, radius * wr)
+            near = (
+                bumps_under_tracks(spec, [bumps[i] for i in on_bumps], body.position, (co, si))
+                if on_bumps
+                else None
+            )
+            if near:
+                fx, fy, tq = track_wrench(
+                    spec, contacts, vx, vy, w, radius * wl, radius * wr, near,
+                    body.position, (co, si),
+                )
             else:
                 ul = vx - w * c  # along-track velocity of the left track's points
                 ur = vx + w * c
@@ -715,7 +732,6 @@ class PhysicsBackend:
     def _build_space(self, pose: Pose) -> None:
         space = new_space()
         body, _shape = add_robot(space, self._spec, pose)
-        add_track_sensors(space, body, self._spec)
         add_walls(space, self._level.arena)
 
         rock_bodies: list[pymunk.Body | None] = []
@@ -749,7 +765,7 @@ class PhysicsBackend:
 
         for kind in (COLLISION_WALL, COLLISION_ROCK):
             space.on_collision(COLLISION_ROBOT, kind, begin=touch_begin, separate=touch_separate)
-        space.on_collision(COLLISION_TRACK, COLLISION_BUMP, begin=bump_begin,
+        space.on_collision(COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin,
                            separate=bump_separate)
 
         self._space, self._body = space, body
