@@ -8,6 +8,7 @@ still written).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import tomllib
@@ -21,12 +22,18 @@ SOURCE_LEVELS = Path(__file__).resolve().parent.parent / "levels"
 
 
 def level_dirs() -> list[Path]:
-    """Where level names are looked up: ./levels, then the source checkout's levels/."""
-    dirs = [Path.cwd() / "levels", SOURCE_LEVELS]
+    """Where level names are looked up: ./levels, then the source checkout's levels/.
+
+    Paths are relative to the working directory where they can be, so that summaries
+    and comparison files name ``levels/x.toml`` rather than a machine's absolute path.
+    """
     unique: list[Path] = []
-    for d in dirs:
-        if d.is_dir() and d.resolve() not in [u.resolve() for u in unique]:
-            unique.append(d)
+    for d in (Path("levels"), SOURCE_LEVELS):
+        if not d.is_dir() or any(d.resolve() == u.resolve() for u in unique):
+            continue
+        with contextlib.suppress(ValueError):  # outside the working directory: absolute
+            d = d.resolve().relative_to(Path.cwd().resolve())
+        unique.append(d)
     return unique
 
 
