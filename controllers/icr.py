@@ -51,17 +51,9 @@ from sandbox.types import Observation, TrackingError, WheelSpeeds, wrap_angle
 def identified_icr(spec: RobotSpec) -> tuple[float, float, float]:
     """(y_ICRl, y_ICRr, x_ICRv) [m] of ``spec`` from the physics backend (memoised)."""
     from sandbox.identify import identify_icr
-    from sandbox.level import validate_level
+    from sandbox.level import default_level
 
-    level = validate_level(
-        {
-            "name": "identify",
-            "robot": spec.model_dump(),
-            "start": {"x_m": 1.2, "y_m": 1.35},
-            "trajectory": {"kind": "line", "start_m": [1.2, 1.35]},
-        }
-    )
-    fit = identify_icr(level)
+    fit = identify_icr(default_level(robot=spec))
     return fit.y_icr_left_m, fit.y_icr_right_m, fit.x_icr_v_m
 
 

@@ -186,7 +186,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     """``skidsteer identify``."""
     from sandbox.identify import identify_icr
 
-    level, _ = _level_or_default(args.level, args.set or [])
+    level = _level_or_default(args.level, args.set or [])
     fit = identify_icr(level)
     data = fit.to_json()
     if args.json:
@@ -228,20 +228,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-def _level_or_default(arg: str | None, overrides: Sequence[str]) -> tuple[Any, str]:
-    from sandbox.level import apply_override, load_level, validate_level
+def _level_or_default(arg: str | None, overrides: Sequence[str]) -> Any:
+    """The level ``arg`` names, or (no argument) the default level, with ``--set`` items."""
+    from sandbox.level import default_level, load_level
 
     if arg:
-        path = resolve_level(arg)
-        return load_level(path, overrides), str(path)
-    raw: dict[str, Any] = {
-        "name": "default",
-        "start": {"x_m": 1.2, "y_m": 1.35},
-        "trajectory": {"kind": "line", "start_m": [1.2, 1.35]},
-    }
-    for item in overrides:
-        apply_override(raw, item, source="--set")
-    return validate_level(raw, source="--set"), "--set"
+        return load_level(resolve_level(arg), overrides)
+    return default_level(overrides)
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
@@ -250,7 +243,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
     from sandbox.vision.calibration import calibrate
 
-    level, _ = _level_or_default(args.level, args.set or [])
+    level = _level_or_default(args.level, args.set or [])
     camera = level.sensor.camera
     fit = calibrate(camera, np.random.default_rng(args.seed), args.views, arena=level.arena)
     out = Path(args.out)

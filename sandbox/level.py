@@ -320,6 +320,24 @@ def load_level(path: str | Path, overrides: Sequence[str] = ()) -> Level:
     return level
 
 
+def default_level(overrides: Sequence[str] = (), robot: RobotSpec | None = None) -> Level:
+    """A level of defaults only: the robot at rest in the middle of the paper's testbed.
+
+    For commands that need a robot and an arena but no course (``identify``,
+    ``calibrate`` without a level). ``overrides`` are ``--set`` items.
+    """
+    raw: dict[str, Any] = {
+        "name": "default",
+        "start": {"x_m": 1.2, "y_m": 1.35},
+        "trajectory": {"kind": "line", "start_m": [1.2, 1.35]},
+    }
+    if robot is not None:
+        raw["robot"] = robot.model_dump()
+    for item in overrides:
+        apply_override(raw, item, source="--set")
+    return validate_level(raw, source="--set")
+
+
 def validate_level(raw: Mapping[str, Any], source: str = "<level>") -> Level:
     """Validate a level given as a plain mapping (as parsed from TOML)."""
     try:

@@ -204,7 +204,7 @@ class Simulation:
         wheels = command_to_wheels(command, self.level)
         state, ref, reading = self._state, self._reference, self._reading
         pose = state.pose
-        err = TrackingError.between(pose, Pose(ref.x, ref.y, ref.theta))
+        err = TrackingError.between(pose, ref.pose)
         self.log.append(
             (
                 self.time,
