@@ -22,10 +22,10 @@ STEPS = 30000
 
 CASE = """
 import sys, numpy as np
-from sandbox.level import load_level
-from sandbox.runner import run_level
+from sandbox.world.level import load_level
+from sandbox.sim.runner import run_level
 from sandbox.backends.physics import PhysicsBackend
-from sandbox.types import Pose
+from sandbox.world.types import Pose
 mode, name = sys.argv[1], sys.argv[2]
 level = load_level(f"levels/{name}.toml")
 if mode == "bare":

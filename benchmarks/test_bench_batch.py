@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 
 from sandbox.backends.physics import PhysicsBackend
-from sandbox.batch import BatchPhysics
-from sandbox.level import load_level
-from sandbox.sweep import randomized_level
-from sandbox.types import WheelSpeeds
+from sandbox.tools.batch import BatchPhysics
+from sandbox.tools.sweep import randomized_level
+from sandbox.world.level import load_level
+from sandbox.world.types import WheelSpeeds
 
 LEVELS = Path(__file__).resolve().parent.parent / "levels"
 ROBOTS = 64

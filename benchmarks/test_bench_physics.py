@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 from sandbox.backends.physics import PhysicsBackend
-from sandbox.level import Level, validate_level
-from sandbox.types import Pose, WheelSpeeds
+from sandbox.world.level import Level, validate_level
+from sandbox.world.types import Pose, WheelSpeeds
 
 STEPS = 5000
 """Physics steps per benchmark round (10 s at 500 Hz)."""
@@ -175,8 +175,8 @@ def test_whole_run(
     stones the robot's box is over a bump for part of the run (the exact per-contact
     path runs while a bump can be under a track).
     """
-    from sandbox.level import load_level
-    from sandbox.runner import run_level
+    from sandbox.sim.runner import run_level
+    from sandbox.world.level import load_level
     from tests.conftest import LEVELS
 
     level = load_level(LEVELS / f"{level_name}.toml")

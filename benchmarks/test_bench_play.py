@@ -20,9 +20,9 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 import pygame
 
-from sandbox.level import load_level
 from sandbox.play.app import FPS, FixedClock, PlayApp
 from sandbox.play.session import PlaySetup, Session
+from sandbox.world.level import load_level
 from tests.conftest import LEVELS
 
 GOAL_S = 1.0 / (5 * FPS)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from sandbox.sweep import SweepConfig, run_sweep
+from sandbox.tools.sweep import SweepConfig, run_sweep
 
 LEVEL = str(Path(__file__).resolve().parent.parent / "levels" / "paper-circle.toml")
 RUNS = int(os.environ.get("SKIDSTEER_BENCH_SWEEP_RUNS", "32"))
@@ -53,7 +53,7 @@ def test_sweep_scales_to_two_workers(benchmark: pytest.FixtureRequest) -> None:
 
 
 def test_batched_sweep_on_one_worker(benchmark: pytest.FixtureRequest) -> None:
-    """``--batch 32``: runs of a grid point share one pymunk space (``sandbox.batch``)."""
+    """``--batch 32``: runs of a grid point share one pymunk space (``sandbox.tools.batch``)."""
     runs = 32
     plain = sweep(1, runs=runs)
     batched = benchmark.pedantic(sweep, args=(1, 32, runs), rounds=1, iterations=1)  # type: ignore[attr-defined]

@@ -15,11 +15,11 @@ import cv2
 import numpy as np
 import pytest
 
-from sandbox.level import validate_level
-from sandbox.types import Pose
-from sandbox.vision.camera import Camera, CameraSpec
-from sandbox.vision.detect import PlateDetector
-from sandbox.vision.render import FrameRenderer
+from sandbox.sensing.vision.camera import Camera, CameraSpec
+from sandbox.sensing.vision.detect import PlateDetector
+from sandbox.sensing.vision.render import FrameRenderer
+from sandbox.world.level import validate_level
+from sandbox.world.types import Pose
 
 Refresh = Literal["roi", "full"]
 

@@ -10,39 +10,9 @@ from collections.abc import Mapping
 from typing import Any
 
 from controllers.base import Controller, Params, build_controller, controller_params
-from sandbox.registry import Registry
-
-CONTROLLERS: Registry[type[Any]] = Registry("controller")
-CONTROLLERS.add(
-    "feedforward",
-    "controllers.feedforward:Feedforward",
-    "reference velocities only (u_d, r_d), no feedback: the open-loop baseline",
-)
-CONTROLLERS.add(
-    "smc1",
-    "controllers.smc1:Smc1",
-    "first-strategy sliding mode (unicycle), exact law of ERRATA 2 with gain k0",
-)
-CONTROLLERS.add(
-    "smc1-paper",
-    "controllers.smc1:Smc1Paper",
-    "first-strategy sliding mode with eq. (12) exactly as printed (for reproduction)",
-)
-CONTROLLERS.add(
-    "smc2",
-    "controllers.smc2:Smc2",
-    "second-strategy sliding mode with sway (u, v, r), eq. (13)-(16)",
-)
-CONTROLLERS.add(
-    "kanayama",
-    "controllers.kanayama:Kanayama",
-    "Kanayama et al. 1990 Lyapunov tracking law: the classic unicycle baseline",
-)
-CONTROLLERS.add(
-    "icr-smc",
-    "controllers.icr:IcrSmc",
-    "first-strategy SMC on the unicycle point x_ICRv, identified-ICR wheel mapping, lag lead",
-)
+from controllers.plugins import PluginError, resolve_controller
+from controllers.registry import CONTROLLERS
+from sandbox.world.errors import SandboxError
 
 
 def make_controller(name: str, params: Mapping[str, Any] | None = None) -> Controller:
@@ -50,7 +20,7 @@ def make_controller(name: str, params: Mapping[str, Any] | None = None) -> Contr
 
     ``name`` is a registered name, an installed plug-in (entry-point group
     ``skidsteer.controllers``), ``path/to/file.py:ClassName`` or
-    ``package.module:ClassName`` (``sandbox.plugins``).
+    ``package.module:ClassName`` (``controllers.plugins``).
 
     Raises:
         UnknownNameError: an unknown plain name (with a "did you mean").
@@ -58,9 +28,6 @@ def make_controller(name: str, params: Mapping[str, Any] | None = None) -> Contr
             or constructing it raised.
         ParameterError: a parameter is unknown, has the wrong type or is out of range.
     """
-    from sandbox.errors import SandboxError
-    from sandbox.plugins import PluginError, resolve_controller
-
     cls = resolve_controller(name)
     try:
         return build_controller(name, cls, params or {})

@@ -2,10 +2,10 @@
 
 A controller is built from its parameters, reset with the robot's spec and a seeded
 random generator at the start of a run, and then called at the control rate with an
-:class:`~sandbox.types.Observation`. It returns a command: a
-:class:`~sandbox.types.TwistCommand` (u, v, r), which the runner maps to wheels by the
+:class:`~sandbox.world.types.Observation`. It returns a command: a
+:class:`~sandbox.world.types.TwistCommand` (u, v, r), which the runner maps to wheels by the
 paper's eq. (18)-(19) with curvature-keeping saturation, or
-:class:`~sandbox.types.WheelSpeeds` directly [rad/s].
+:class:`~sandbox.world.types.WheelSpeeds` directly [rad/s].
 
 Parameters: a controller class may declare ``Params``, a frozen pydantic model whose
 fields (with defaults and bounds) are the controller's tunable parameters; it is then
@@ -20,9 +20,9 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-from sandbox.errors import ParameterError
-from sandbox.robot import RobotSpec
-from sandbox.types import Command, Observation
+from sandbox.world.errors import ParameterError
+from sandbox.world.robot import RobotSpec
+from sandbox.world.types import Command, Observation
 
 
 @runtime_checkable

@@ -28,7 +28,7 @@ and changes what it is applied to and how its output reaches the wheels:
    the desired wheel speed over one control period, cancels the lag for ramps (the
    figure-eight's changing curvature) and adds nothing on constant commands.
 
-The ICRs come from ``skidsteer identify`` (:func:`sandbox.identify.identify_icr`) run on
+The ICRs come from ``skidsteer identify`` (:func:`sandbox.tools.identify.identify_icr`) run on
 the robot's spec at reset, unless the parameters give them; the identification is
 deterministic, and its result is memoised per spec.
 """
@@ -42,16 +42,16 @@ import numpy as np
 from pydantic import Field
 
 from controllers.smc1 import Smc1, Smc1Gains
-from sandbox.drive import saturate
-from sandbox.robot import RobotSpec
-from sandbox.types import Observation, TrackingError, WheelSpeeds, wrap_angle
+from sandbox.sim.drive import saturate
+from sandbox.world.robot import RobotSpec
+from sandbox.world.types import Observation, TrackingError, WheelSpeeds, wrap_angle
 
 
 @functools.lru_cache(maxsize=16)
 def identified_icr(spec: RobotSpec) -> tuple[float, float, float]:
     """(y_ICRl, y_ICRr, x_ICRv) [m] of ``spec`` from the physics backend (memoised)."""
-    from sandbox.identify import identify_icr
-    from sandbox.level import default_level
+    from sandbox.tools.identify import identify_icr
+    from sandbox.world.level import default_level
 
     fit = identify_icr(default_level(robot=spec))
     return fit.y_icr_left_m, fit.y_icr_right_m, fit.x_icr_v_m

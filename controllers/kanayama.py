@@ -30,8 +30,8 @@ import numpy as np
 from pydantic import Field
 
 from controllers import base
-from sandbox.robot import RobotSpec
-from sandbox.types import Observation, TwistCommand, WheelMapping
+from sandbox.world.robot import RobotSpec
+from sandbox.world.types import Observation, TwistCommand, WheelMapping
 
 
 class Kanayama:

@@ -46,8 +46,8 @@ import numpy as np
 from pydantic import Field
 
 from controllers import base
-from sandbox.robot import RobotSpec
-from sandbox.types import (
+from sandbox.world.robot import RobotSpec
+from sandbox.world.types import (
     Observation,
     ReferenceSample,
     TrackingError,

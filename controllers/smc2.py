@@ -35,8 +35,8 @@ from pydantic import Field
 
 from controllers import base
 from controllers.smc1 import reaching_rate, tracking_error
-from sandbox.robot import RobotSpec
-from sandbox.types import Observation, TwistCommand, WheelMapping
+from sandbox.world.robot import RobotSpec
+from sandbox.world.types import Observation, TwistCommand, WheelMapping
 
 
 class Smc2:

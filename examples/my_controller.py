@@ -8,10 +8,10 @@ Run it with::
 A controller is any class with two methods (``controllers.base.Controller``):
 
 - ``reset(spec, rng)`` once at the start of a run: ``spec`` is the robot
-  (``sandbox.robot.RobotSpec``: dimensions [m], mass [kg], wheel radius [m], top wheel
+  (``sandbox.world.robot.RobotSpec``: dimensions [m], mass [kg], wheel radius [m], top wheel
   speed [rad/s], ...), ``rng`` a seeded ``numpy.random.Generator`` for any randomness;
 - ``control(obs)`` at every control step (``timing.control_hz``, 50 Hz by default) with a
-  ``sandbox.types.Observation``; it returns a ``TwistCommand(u [m/s], v [m/s], r [rad/s])``
+  ``sandbox.world.types.Observation``; it returns a ``TwistCommand(u [m/s], v [m/s], r [rad/s])``
   or ``WheelSpeeds(left, right)`` [rad/s].
 
 Tunable parameters go in a nested ``Params`` pydantic model (subclass
@@ -37,8 +37,8 @@ import numpy as np
 from pydantic import Field
 
 from controllers.base import Params
-from sandbox.robot import RobotSpec
-from sandbox.types import Observation, TwistCommand
+from sandbox.world.robot import RobotSpec
+from sandbox.world.types import Observation, TwistCommand
 
 
 class MyController:

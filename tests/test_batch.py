@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from sandbox.backends.physics import PhysicsBackend
-from sandbox.batch import BatchPhysics, run_batch
-from sandbox.errors import LevelError
-from sandbox.level import Level, load_level
-from sandbox.runner import run_level
-from sandbox.sweep import randomized_level
-from sandbox.types import Pose, WheelSpeeds
+from sandbox.sim.runner import run_level
+from sandbox.tools.batch import BatchPhysics, run_batch
+from sandbox.tools.sweep import randomized_level
+from sandbox.world.errors import LevelError
+from sandbox.world.level import Level, load_level
+from sandbox.world.types import Pose, WheelSpeeds
 from tests.conftest import LEVELS
 
 OPTIONS = {"start_xy_m": 0.05, "start_theta_deg": 10.0, "mu_scale": 0.1, "stone_jitter_m": 0.02}
@@ -98,7 +98,7 @@ def test_a_movable_rock_belongs_to_its_own_robot() -> None:
     raw_rock = ["stones=[{kind='rock', x_m=1.5, y_m=0.5, radius_m=0.03, mass_kg=0.05}]"]
     base = load_level(LEVELS / "paper-line.toml",
                       ["start.x_m=1.2", "start.y_m=0.5", "start.theta_deg=0"])
-    from sandbox.sweep import apply_overrides
+    from sandbox.tools.sweep import apply_overrides
 
     with_rock = apply_overrides(base, raw_rock)
     batch = BatchPhysics([with_rock, with_rock])
@@ -120,7 +120,7 @@ def test_reset_repeats_bit_for_bit() -> None:
 
 
 FLAKY = """
-from sandbox.types import TwistCommand
+from sandbox.world.types import TwistCommand
 
 
 class Flaky:

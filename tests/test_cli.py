@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from sandbox.cli import main
+from sandbox.cli.main import main
 from tests.conftest import ROOT
 
 REQUIRED_SUMMARY_KEYS = {

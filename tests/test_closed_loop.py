@@ -20,8 +20,8 @@ import pytest
 from numpy.typing import NDArray
 
 from controllers import CONTROLLERS, make_controller
-from sandbox.level import Level, load_level
-from sandbox.runner import RunResult, run_level
+from sandbox.sim.runner import RunResult, run_level
+from sandbox.world.level import Level, load_level
 from tests.conftest import LEVELS, shipped_level_paths
 
 IDEAL = ["robot.wheel_time_constant_s=0", "kinematic.x_icr_v_m=0"]

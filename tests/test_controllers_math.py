@@ -19,9 +19,9 @@ from controllers import CONTROLLERS, Controller, make_controller
 from controllers.kanayama import Kanayama
 from controllers.smc1 import Smc1, Smc1Paper, guarded_inverse, sat
 from controllers.smc2 import Smc2
-from sandbox.errors import ParameterError
-from sandbox.robot import RP6
-from sandbox.types import (
+from sandbox.world.errors import ParameterError
+from sandbox.world.robot import RP6
+from sandbox.world.types import (
     Observation,
     Pose,
     ReferenceSample,

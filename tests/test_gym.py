@@ -14,8 +14,8 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from sandbox.gym import ENV_ID  # noqa: E402
 from sandbox.gym.env import OBSERVATION_NAMES, RewardWeights, TrackingEnv  # noqa: E402
-from sandbox.level import load_level  # noqa: E402
-from sandbox.runner import run_level  # noqa: E402
+from sandbox.sim.runner import run_level  # noqa: E402
+from sandbox.world.level import load_level  # noqa: E402
 from tests.conftest import LEVELS, ROOT  # noqa: E402
 
 

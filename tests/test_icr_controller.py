@@ -10,11 +10,11 @@ import pytest
 
 from controllers import make_controller
 from controllers.icr import IcrSmc, identified_icr
-from sandbox.drive import twist_to_wheels
-from sandbox.level import load_level
-from sandbox.robot import RP6
-from sandbox.runner import run_level
-from sandbox.types import Observation, Pose, ReferenceSample, TwistCommand, WheelSpeeds
+from sandbox.sim.drive import twist_to_wheels
+from sandbox.sim.runner import run_level
+from sandbox.world.level import load_level
+from sandbox.world.robot import RP6
+from sandbox.world.types import Observation, Pose, ReferenceSample, TwistCommand, WheelSpeeds
 from tests.conftest import shipped_level_paths
 
 

@@ -1,4 +1,4 @@
-"""ICR identification (sandbox.identify) and the physics facts of REFERENCES.md.
+"""ICR identification (sandbox.tools.identify) and the physics facts of REFERENCES.md.
 
 Facts 1-4 of REFERENCES.md, "Facts a correct simulator reproduces", measured on the
 physics backend through the ICR fit of Martínez et al. 2005.
@@ -12,9 +12,9 @@ from typing import Any
 
 import pytest
 
-from sandbox.identify import IcrFit, Manoeuvre, fit_icr, identify_icr, open_floor
-from sandbox.level import Level, validate_level
-from sandbox.robot import GRAVITY
+from sandbox.tools.identify import IcrFit, Manoeuvre, fit_icr, identify_icr, open_floor
+from sandbox.world.level import Level, validate_level
+from sandbox.world.robot import GRAVITY
 
 
 def make_level(**robot: Any) -> Level:

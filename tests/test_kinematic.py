@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from sandbox.backends.kinematic import KinematicBackend
-from sandbox.drive import lag_factor, saturate, twist_to_wheels
-from sandbox.level import validate_level
-from sandbox.robot import RP6
-from sandbox.types import Pose, TwistCommand, WheelMapping, WheelSpeeds
+from sandbox.sim.drive import lag_factor, saturate, twist_to_wheels
+from sandbox.world.level import validate_level
+from sandbox.world.robot import RP6
+from sandbox.world.types import Pose, TwistCommand, WheelMapping, WheelSpeeds
 from tests.conftest import BASE_LEVEL, merge
 
 

@@ -7,8 +7,8 @@ from typing import Any
 
 import pytest
 
-from sandbox.errors import LevelError
-from sandbox.level import Level, apply_override, load_level, validate_level
+from sandbox.world.errors import LevelError
+from sandbox.world.level import Level, apply_override, load_level, validate_level
 from tests.conftest import BASE_LEVEL, ROOT, merge, shipped_level_paths
 
 
@@ -111,13 +111,13 @@ def test_levels_are_frozen() -> None:
 
 def test_docs_levels_md_is_current() -> None:
     """docs/levels.md is generated from the schema; it must document every field."""
-    from sandbox.docs import level_reference
+    from sandbox.outputs.docs import level_reference
 
     assert (ROOT / "docs" / "levels.md").read_text(encoding="utf-8") == level_reference()
 
 
 def test_every_field_has_a_description() -> None:
-    from sandbox.docs import SECTIONS
+    from sandbox.outputs.docs import SECTIONS
 
     for _, model, _ in SECTIONS:
         for name, info in model.model_fields.items():

@@ -10,15 +10,16 @@ from tests.conftest import ROOT
 CODE = """
 import sys
 sys.modules["pygame"] = None  # any `import pygame` now raises ImportError
-import controllers, sandbox.sim, sandbox.runner, sandbox.cli, sandbox.backends.physics
-import sandbox.backends.kinematic, sandbox.identify, sandbox.plots, sandbox.compare
-import sandbox.sweep, sandbox.batch, sandbox.plugins, sandbox.video
-import sandbox.vision.sensor, sandbox.vision.calibration, sandbox.gym
+import controllers, sandbox.sim.simulation, sandbox.sim.runner, sandbox.cli.main
+import sandbox.backends.physics, sandbox.backends.kinematic, sandbox.tools.identify
+import sandbox.outputs.plots, sandbox.outputs.compare
+import sandbox.tools.sweep, sandbox.tools.batch, controllers.plugins, sandbox.outputs.video
+import sandbox.sensing.vision.sensor, sandbox.sensing.vision.calibration, sandbox.gym
 from controllers import CONTROLLERS, make_controller
 for name in CONTROLLERS:
     make_controller(name)
-from sandbox.level import load_level
-from sandbox.runner import run_level
+from sandbox.world.level import load_level
+from sandbox.sim.runner import run_level
 run_level(load_level("levels/paper-line-stones.toml"), duration_s=1.0, plots=False)
 print("ok")
 """

@@ -21,11 +21,11 @@ from sandbox.backends.physics import (
     rolling_resistance,
     stiffness_number,
 )
-from sandbox.drive import lag_factor
-from sandbox.errors import LevelError
-from sandbox.level import Level, validate_level
-from sandbox.robot import GRAVITY, RobotSpec
-from sandbox.types import Pose, WheelSpeeds
+from sandbox.sim.drive import lag_factor
+from sandbox.world.errors import LevelError
+from sandbox.world.level import Level, validate_level
+from sandbox.world.robot import GRAVITY, RobotSpec
+from sandbox.world.types import Pose, WheelSpeeds
 
 
 def make_level(

@@ -24,11 +24,9 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 import pygame
 
 from controllers import CONTROLLERS
-from sandbox.level import Level, validate_level
-from sandbox.play import add_play_commands
+from sandbox.cli.play import add_play_commands, rank_game
 from sandbox.play import app as app_module
 from sandbox.play.app import FixedClock, PlayApp
-from sandbox.play.cli import rank_game
 from sandbox.play.hud import hud_lines
 from sandbox.play.keyboard import DriveKeys, manual_command
 from sandbox.play.record import (
@@ -44,6 +42,7 @@ from sandbox.play.session import (
     replay_matches,
     replay_session,
 )
+from sandbox.world.level import Level, validate_level
 from tests.conftest import BASE_LEVEL, ROOT, merge
 
 FPS = 60
@@ -272,7 +271,7 @@ def test_a_camera_frame_is_shown_when_the_sensor_has_one(new_app: Any) -> None:
         def reset(self, pose: Any) -> None: ...
 
         def measure(self, state: Any, rocks: Any) -> Any:
-            from sandbox.sensors import SensorReading
+            from sandbox.sensing.pose import SensorReading
 
             self.frames_captured += 1
             return SensorReading(state.pose)
@@ -468,7 +467,7 @@ def test_headless_replay_needs_no_pygame(tmp_path: Path) -> None:
 import sys
 sys.modules["pygame"] = None
 from pathlib import Path
-import sandbox.play, sandbox.play.cli
+import sandbox.play, sandbox.cli.play
 from sandbox.play.record import load_recording
 from sandbox.play.session import replay_session, replay_matches
 rec = load_recording(Path({str(path)!r}))

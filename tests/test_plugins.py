@@ -12,11 +12,7 @@ from pathlib import Path
 import pytest
 
 from controllers import make_controller
-from sandbox.cli import main
-from sandbox.compare import compare
-from sandbox.errors import ParameterError, SandboxError, UnknownNameError
-from sandbox.level import load_level, validate_level
-from sandbox.plugins import (
+from controllers.plugins import (
     ENTRY_POINT_GROUP,
     PluginError,
     controller_label,
@@ -24,7 +20,11 @@ from sandbox.plugins import (
     portable_spec,
     resolve_controller,
 )
-from sandbox.runner import EXIT_ABORTED, run_level
+from sandbox.cli.main import main
+from sandbox.outputs.compare import compare
+from sandbox.sim.runner import EXIT_ABORTED, run_level
+from sandbox.world.errors import ParameterError, SandboxError, UnknownNameError
+from sandbox.world.level import load_level, validate_level
 from tests.conftest import BASE_LEVEL, LEVELS, ROOT
 
 EXAMPLE = "examples/my_controller.py:MyController"
@@ -33,7 +33,7 @@ GOOD = '''
 import math
 from pydantic import Field
 from controllers.base import Params
-from sandbox.types import TwistCommand, WheelSpeeds
+from sandbox.world.types import TwistCommand, WheelSpeeds
 
 
 class Straight:

@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sandbox.level import load_level, validate_level
-from sandbox.log import read_csv
-from sandbox.robot import RobotSpec
-from sandbox.runner import EXIT_ABORTED, run_level
-from sandbox.sim import Simulation
-from sandbox.types import Observation, TwistCommand, WheelSpeeds
+from sandbox.sim.log import read_csv
+from sandbox.sim.runner import EXIT_ABORTED, run_level
+from sandbox.sim.simulation import Simulation
+from sandbox.world.level import load_level, validate_level
+from sandbox.world.robot import RobotSpec
+from sandbox.world.types import Observation, TwistCommand, WheelSpeeds
 from tests.conftest import BASE_LEVEL, LEVELS, merge
 
 BACKENDS = ["kinematic", "physics"]

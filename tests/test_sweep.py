@@ -15,10 +15,9 @@ from typing import Any
 
 import pytest
 
-from sandbox.errors import LevelError, SandboxError
-from sandbox.level import load_level
-from sandbox.runner import run_level
-from sandbox.sweep import (
+from sandbox.cli.sweep import main
+from sandbox.sim.runner import run_level
+from sandbox.tools.sweep import (
     EXIT_INTERRUPTED,
     RANDOMIZE_OPTIONS,
     SweepConfig,
@@ -26,13 +25,14 @@ from sandbox.sweep import (
     apply_overrides,
     check_randomize,
     grid_points,
-    main,
     parse_grid,
     parse_randomize,
     randomize_overrides,
     run_sweep,
     split_values,
 )
+from sandbox.world.errors import LevelError, SandboxError
+from sandbox.world.level import load_level
 from tests.conftest import LEVELS, ROOT
 
 CIRCLE = str(LEVELS / "paper-circle.toml")
@@ -253,7 +253,7 @@ def test_cli_sweep(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_interrupt_keeps_finished_rows(tmp_path: Path) -> None:
     proc = subprocess.Popen(
-        [sys.executable, "-m", "sandbox.sweep", "paper-circle", "-c", "kanayama", "--seeds",
+        [sys.executable, "-m", "sandbox.tools.sweep", "paper-circle", "-c", "kanayama", "--seeds",
          "400", "--backend", "kinematic", "--duration", "20", "--workers", "2", "-q",
          "--out", str(tmp_path)],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,

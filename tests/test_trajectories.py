@@ -14,14 +14,14 @@ from scipy.integrate import quad
 from scipy.interpolate import CubicSpline
 from scipy.optimize import brentq
 
-from sandbox.errors import UnknownNameError
-from sandbox.level import (
+from sandbox.world.errors import UnknownNameError
+from sandbox.world.level import (
     CircleTrajectory,
     FigureEightTrajectory,
     LineTrajectory,
     SplineTrajectory,
 )
-from sandbox.trajectories import (
+from sandbox.world.trajectories import (
     CircleReference,
     FigureEightReference,
     LineReference,
@@ -30,7 +30,7 @@ from sandbox.trajectories import (
     make_trajectory,
     sample_path,
 )
-from sandbox.types import ReferenceSample
+from sandbox.world.types import ReferenceSample
 
 OPEN_WAYPOINTS = [(0.3, 0.3), (1.0, 0.5), (1.8, 1.2), (1.5, 2.2), (0.6, 2.0)]
 CLOSED_WAYPOINTS = [(0.3, 0.3), (1.8, 0.5), (2.0, 2.2), (0.5, 2.0)]  # counter-clockwise

@@ -9,9 +9,9 @@ import cv2
 import numpy as np
 import pytest
 
-from sandbox.level import Arena
-from sandbox.vision.calibration import Calibration, CalibrationError, calibrate
-from sandbox.vision.camera import Camera, CameraSpec
+from sandbox.sensing.vision.calibration import Calibration, CalibrationError, calibrate
+from sandbox.sensing.vision.camera import Camera, CameraSpec
+from sandbox.world.level import Arena
 
 SPEC = CameraSpec()  # k1 = -0.25, tilted by a fraction of a degree, noise 2 grey levels
 

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from sandbox.level import Arena
-from sandbox.vision.camera import Camera, CameraSpec, mounting_rotation, valid_radius
+from sandbox.sensing.vision.camera import Camera, CameraSpec, mounting_rotation, valid_radius
+from sandbox.world.level import Arena
 
 
 def test_defaults_describe_the_papers_webcam() -> None:
@@ -142,7 +142,7 @@ def test_points_beyond_the_valid_radius_are_not_visible() -> None:
 
 
 def test_importing_vision_does_not_import_pygame() -> None:
-    code = "import sys; import sandbox.vision; assert 'pygame' not in sys.modules"
+    code = "import sys; import sandbox.sensing.vision; assert 'pygame' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
 
 

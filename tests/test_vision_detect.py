@@ -12,12 +12,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-from sandbox.level import Level, validate_level
-from sandbox.types import Pose, wrap_angle
-from sandbox.vision.calibration import Calibration, calibrate
-from sandbox.vision.camera import Camera, CameraModel, CameraSpec
-from sandbox.vision.detect import HeadingUnwrapper, PlateDetector, annotate
-from sandbox.vision.render import FrameRenderer
+from sandbox.sensing.vision.calibration import Calibration, calibrate
+from sandbox.sensing.vision.camera import Camera, CameraModel, CameraSpec
+from sandbox.sensing.vision.detect import HeadingUnwrapper, PlateDetector, annotate
+from sandbox.sensing.vision.render import FrameRenderer
+from sandbox.world.level import Level, validate_level
+from sandbox.world.types import Pose, wrap_angle
 
 QUIET = CameraSpec(noise_sigma=0.0, motion_blur=False)
 

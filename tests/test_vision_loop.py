@@ -11,9 +11,9 @@ import cv2
 import numpy as np
 import pytest
 
-from sandbox.cli import main
-from sandbox.level import load_level
-from sandbox.runner import run_level
+from sandbox.cli.main import main
+from sandbox.sim.runner import run_level
+from sandbox.world.level import load_level
 from tests.conftest import LEVELS
 
 

@@ -8,11 +8,16 @@ from typing import Any
 import numpy as np
 import pytest
 
-from sandbox.level import Level, validate_level
-from sandbox.robot import RP6
-from sandbox.types import Pose
-from sandbox.vision.camera import Camera, CameraSpec
-from sandbox.vision.render import FrameRenderer, polygon_centroid, render_frame, rocket_plate
+from sandbox.sensing.vision.camera import Camera, CameraSpec
+from sandbox.sensing.vision.render import (
+    FrameRenderer,
+    polygon_centroid,
+    render_frame,
+    rocket_plate,
+)
+from sandbox.world.level import Level, validate_level
+from sandbox.world.robot import RP6
+from sandbox.world.types import Pose
 
 
 def make_level(**extra: Any) -> Level:

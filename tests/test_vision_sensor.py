@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from sandbox.backends import RobotState
-from sandbox.level import Level, validate_level
-from sandbox.sensors import PoseSensor, SensorReading
-from sandbox.types import Pose, Twist, WheelSpeeds
-from sandbox.vision.calibration import Calibration, calibrate
-from sandbox.vision.camera import CameraSpec
-from sandbox.vision.sensor import ConstantVelocityCompensator, VisionSensor, advance_pose
+from sandbox.sensing.pose import PoseSensor, SensorReading
+from sandbox.sensing.vision.calibration import Calibration, calibrate
+from sandbox.sensing.vision.camera import CameraSpec
+from sandbox.sensing.vision.sensor import ConstantVelocityCompensator, VisionSensor, advance_pose
+from sandbox.world.level import Level, validate_level
+from sandbox.world.types import Pose, Twist, WheelSpeeds
 
 CONTROL_HZ = 50.0
 TWIST = Twist(0.2, 0.0, 0.6)  # 0.2 m/s forward, turning left

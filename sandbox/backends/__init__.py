@@ -17,9 +17,9 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from sandbox.level import Level
-from sandbox.registry import Registry
-from sandbox.types import Pose, Twist, WheelSpeeds
+from sandbox.world.level import Level
+from sandbox.world.registry import Registry
+from sandbox.world.types import Pose, Twist, WheelSpeeds
 
 
 class RobotState(NamedTuple):

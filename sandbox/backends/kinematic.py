@@ -20,9 +20,9 @@ import math
 import numpy as np
 
 from sandbox.backends import RobotState
-from sandbox.drive import lag_factor
-from sandbox.level import Level
-from sandbox.types import Pose, Twist, WheelSpeeds
+from sandbox.sim.drive import lag_factor
+from sandbox.world.level import Level
+from sandbox.world.types import Pose, Twist, WheelSpeeds
 
 
 class KinematicBackend:

@@ -43,11 +43,11 @@ import numpy as np
 import pymunk
 
 from sandbox.backends import RobotState
-from sandbox.drive import lag_factor
-from sandbox.errors import LevelError
-from sandbox.level import Arena, Bump, Level, Rock
-from sandbox.robot import GRAVITY, RobotSpec
-from sandbox.types import Pose, Twist, WheelSpeeds
+from sandbox.sim.drive import lag_factor
+from sandbox.world.errors import LevelError
+from sandbox.world.level import Arena, Bump, Level, Rock
+from sandbox.world.robot import GRAVITY, RobotSpec
+from sandbox.world.types import Pose, Twist, WheelSpeeds
 
 STIFFNESS_LIMIT = 1.5
 """Largest allowed stiffness number sigma = lambda_max dt of the explicit friction step [-].
@@ -274,7 +274,7 @@ def track_wrench(
     The reference form of the per-contact recipe (module docstring, steps 1 to 4), with
     the bumps under the robot (:func:`bump_contacts`). ``PhysicsBackend`` uses it while
     the footprint overlaps a bump (its ``advance`` inlines the bump-free case) and so does
-    ``sandbox.batch``.
+    ``sandbox.tools.batch``.
 
     Args:
         spec: the robot.
@@ -595,7 +595,7 @@ class PhysicsBackend:
     def advance(self, command: WheelSpeeds, steps: int) -> None:
         """Hold ``command`` [rad/s] for ``steps`` physics steps.
 
-        Per step: the wheel loop W += a (W_cmd - W) (``sandbox.drive.lag_factor``), the
+        Per step: the wheel loop W += a (W_cmd - W) (``sandbox.sim.drive.lag_factor``), the
         friction of every contact from the body's velocity, one force and one torque,
         ``space.step``. The inner loop is written for speed: constants are hoisted, all the
         points of a track share its longitudinal slip and rolling resistance, points at the

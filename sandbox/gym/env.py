@@ -51,9 +51,9 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from sandbox.level import Level, load_level
-from sandbox.sim import Simulation
-from sandbox.types import Observation, TrackingError, WheelSpeeds
+from sandbox.sim.simulation import Simulation
+from sandbox.world.level import Level, load_level
+from sandbox.world.types import Observation, TrackingError, WheelSpeeds
 
 OBSERVATION_NAMES = (
     "e1", "e2", "sin_e3", "cos_e3", "u_d", "r_d", "wheel_left", "wheel_right",
@@ -97,13 +97,13 @@ def resolve_level_arg(level: str | Path | Level, overrides: Sequence[str] = ()) 
     if isinstance(level, Level):
         if not overrides:
             return level
-        from sandbox.level import apply_override, validate_level
+        from sandbox.world.level import apply_override, validate_level
 
         raw = level.model_dump(mode="json")
         for item in overrides:
             apply_override(raw, item)
         return validate_level(raw)
-    from sandbox.cli import resolve_level
+    from sandbox.world.shipped import resolve_level
 
     return load_level(resolve_level(str(level)), list(overrides))
 
@@ -118,7 +118,7 @@ class TrackingEnv(gymnasium.Env[Obs, Act]):
         normalize_actions: actions in [-1, 1] (True) or in rad/s (False).
         overrides: ``KEY=VALUE`` level overrides, as ``--set``.
         randomize: per-episode randomisation, as ``skidsteer sweep --randomize``
-            (``sandbox.sweep.RANDOMIZE_OPTIONS``), drawn from the episode's seed.
+            (``sandbox.tools.sweep.RANDOMIZE_OPTIONS``), drawn from the episode's seed.
         reward: the reward's weights.
         duration_s: overrides the level's duration (the truncation time) [s].
         size_px: rendered image's longer side [px].
@@ -149,7 +149,7 @@ class TrackingEnv(gymnasium.Env[Obs, Act]):
         self.backend_name = backend
         self.randomize = dict(randomize or {})
         if self.randomize:
-            from sandbox.sweep import check_randomize
+            from sandbox.tools.sweep import check_randomize
 
             check_randomize(self.randomize)
         self.weights = reward or RewardWeights()
@@ -191,7 +191,7 @@ class TrackingEnv(gymnasium.Env[Obs, Act]):
         episode_seed = seed if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
         level = self.base_level
         if self.randomize:
-            from sandbox.sweep import randomized_level
+            from sandbox.tools.sweep import randomized_level
 
             level, _ = randomized_level(level, episode_seed, self.randomize)
         if level is not self.level or self._renderer is None:

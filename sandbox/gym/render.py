@@ -14,9 +14,9 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from sandbox.level import Bump, Level, Rock
-from sandbox.trajectories import make_trajectory, sample_path
-from sandbox.types import Pose
+from sandbox.world.level import Bump, Level, Rock
+from sandbox.world.trajectories import make_trajectory, sample_path
+from sandbox.world.types import Pose
 
 Image = NDArray[np.uint8]
 """An (height, width, 3) RGB image."""

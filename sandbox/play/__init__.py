@@ -1,4 +1,4 @@
-"""Interactive play (issue 5): a pygame window around the simulation, recording, replay.
+"""Interactive play: a pygame window around the simulation, recording, replay.
 
 - :mod:`sandbox.play.session`: the session (simulation, active controller, inputs), and
   headless replay. No pygame.
@@ -7,11 +7,7 @@
 - :mod:`sandbox.play.game`: a manual run ranked against the controllers. No pygame.
 - :mod:`sandbox.play.app`: the window's loop (events, fixed-step accumulator).
 - :mod:`sandbox.play.draw`: all scene drawing; :mod:`sandbox.play.hud`: the text.
-- :mod:`sandbox.play.cli`: the ``play`` and ``replay`` subcommands.
+- the ``play`` and ``replay`` subcommands are :mod:`sandbox.cli.play`.
 
 Only ``app``, ``draw`` and ``hud`` import pygame; importing this package does not.
 """
-
-from sandbox.play.cli import add_play_commands
-
-__all__ = ["add_play_commands"]

@@ -26,14 +26,14 @@ from typing import Any, Protocol
 
 import pygame
 
-from sandbox.errors import SandboxError
 from sandbox.play.draw import CameraView, SceneFrame, SceneRenderer, Trail
 from sandbox.play.game import GameResult
 from sandbox.play.hud import HELP, Hud, HudState, hud_lines
 from sandbox.play.keyboard import DriveKeys, manual_command
 from sandbox.play.session import KEYBOARD, ReplayCursor, Session
-from sandbox.trajectories import sample_path
-from sandbox.types import TrackingError, WheelSpeeds, wrap_angle
+from sandbox.world.errors import SandboxError
+from sandbox.world.trajectories import sample_path
+from sandbox.world.types import TrackingError, WheelSpeeds, wrap_angle
 
 FPS = 60
 """Target frame rate [1/s]."""

@@ -19,10 +19,10 @@ import numpy as np
 import pygame
 from numpy.typing import NDArray
 
-from sandbox.level import Bump, Level, Rock
-from sandbox.plots import robot_outline
-from sandbox.robot import RobotSpec
-from sandbox.types import Pose
+from sandbox.outputs.plots import robot_outline
+from sandbox.world.level import Bump, Level, Rock
+from sandbox.world.robot import RobotSpec
+from sandbox.world.types import Pose
 
 Colour = tuple[int, int, int]
 FloatArray = NDArray[np.float64]

@@ -15,8 +15,8 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from controllers import CONTROLLERS
-from sandbox.level import Level
-from sandbox.runner import run_level
+from sandbox.sim.runner import run_level
+from sandbox.world.level import Level
 
 RANK_KEY = "max_position_error_after_settle_m"
 """The summary figure the controllers are ranked by [m]."""

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from sandbox.drive import saturate
-from sandbox.types import WheelSpeeds
+from sandbox.sim.drive import saturate
+from sandbox.world.types import WheelSpeeds
 
 DRIVE_FRACTION = 0.6
 """Forward/back wheel speed as a fraction of W_max [-]."""

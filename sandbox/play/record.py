@@ -34,9 +34,9 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from sandbox.errors import SandboxError
-from sandbox.level import Level, level_error_from_validation
-from sandbox.log import RunLog
+from sandbox.sim.log import RunLog
+from sandbox.world.errors import SandboxError
+from sandbox.world.level import Level, level_error_from_validation
 
 FORMAT: Literal["skidsteer-play-record"] = "skidsteer-play-record"
 VERSION: Literal[1] = 1
@@ -86,7 +86,7 @@ class Recording(_Model):
     log_sha256: str | None = Field(None, description="log_digest() of the session's log.")
 
     def validated_level(self) -> Level:
-        """The level content as a :class:`~sandbox.level.Level`.
+        """The level content as a :class:`~sandbox.world.level.Level`.
 
         Raises:
             RecordError: the content does not validate (as a level error's message).

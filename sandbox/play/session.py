@@ -17,11 +17,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from controllers import CONTROLLERS, Controller, controller_params, make_controller
-from sandbox.level import Level
 from sandbox.play.record import ControllerSwitch, Input, RecordError, Recording, log_digest
-from sandbox.runner import controller_parameters, make_summary
-from sandbox.sim import Simulation, command_to_wheels
-from sandbox.types import WheelSpeeds
+from sandbox.sim.runner import controller_parameters, make_summary
+from sandbox.sim.simulation import Simulation, command_to_wheels
+from sandbox.world.level import Level
+from sandbox.world.types import WheelSpeeds
 
 KEYBOARD = "keyboard"
 """The ``driver`` of a step the keyboard drove."""
@@ -73,7 +73,7 @@ class PlaySetup:
 
 
 class Session:
-    """One level played: a :class:`~sandbox.sim.Simulation`, a controller and its inputs.
+    """One level played: a :class:`~sandbox.sim.simulation.Simulation`, a controller and its inputs.
 
     Args:
         setup: what to build. The controller name and parameters are checked here

@@ -1,0 +1,44 @@
+"""The registry of built-in controllers: name -> ``module:Class`` (imported lazily).
+
+Plug-ins (entry points, files, modules) are resolved by :mod:`controllers.plugins`, which
+reads this table first; :func:`controllers.make_controller` builds one.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from sandbox.world.registry import Registry
+
+CONTROLLERS: Registry[type[Any]] = Registry("controller")
+CONTROLLERS.add(
+    "feedforward",
+    "controllers.feedforward:Feedforward",
+    "reference velocities only (u_d, r_d), no feedback: the open-loop baseline",
+)
+CONTROLLERS.add(
+    "smc1",
+    "controllers.smc1:Smc1",
+    "first-strategy sliding mode (unicycle), exact law of ERRATA 2 with gain k0",
+)
+CONTROLLERS.add(
+    "smc1-paper",
+    "controllers.smc1:Smc1Paper",
+    "first-strategy sliding mode with eq. (12) exactly as printed (for reproduction)",
+)
+CONTROLLERS.add(
+    "smc2",
+    "controllers.smc2:Smc2",
+    "second-strategy sliding mode with sway (u, v, r), eq. (13)-(16)",
+)
+CONTROLLERS.add(
+    "kanayama",
+    "controllers.kanayama:Kanayama",
+    "Kanayama et al. 1990 Lyapunov tracking law: the classic unicycle baseline",
+)
+CONTROLLERS.add(
+    "icr-smc",
+    "controllers.icr:IcrSmc",
+    "first-strategy SMC on the unicycle point x_ICRv, identified-ICR wheel mapping, lag lead",
+)
+

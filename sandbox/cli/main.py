@@ -1,0 +1,326 @@
+"""The ``skidsteer`` command line (also ``python -m sandbox``).
+
+Exit codes: 0 the level's pass criteria hold, 1 they do not, 2 bad input (a one-line
+message, no traceback), 3 the run stopped early on an error (its log and summary are
+still written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tomllib
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from sandbox.cli.options import add_run_options, parse_params, print_summary
+from sandbox.world.errors import SandboxError
+from sandbox.world.shipped import resolve_level, shipped_levels
+
+# ----------------------------------------------------------------------------- commands
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """``skidsteer run``."""
+    from controllers.plugins import controller_label
+    from sandbox.sim.runner import run_level
+    from sandbox.world.level import load_level
+
+    path = resolve_level(args.level)
+    level = load_level(path, args.set or [])
+    controller = args.controller or level.controller.name
+    label = controller_label(controller)
+    out = Path(args.out) if args.out else Path("runs") / f"{level.name}-{label}-{args.backend}"
+    result = run_level(
+        level,
+        controller=controller,
+        params=parse_params(args.param or []),
+        backend=args.backend,
+        seed=args.seed,
+        duration_s=args.duration,
+        out_dir=out,
+        plots=not args.no_plots,
+        progress=not args.quiet,
+        level_file=str(path),
+        video=Path(args.video) if args.video else None,
+    )
+    if not args.quiet:
+        print_summary(result.summary, out)
+        if args.video:
+            print(f"video -> {args.video}")
+    if result.summary.get("error"):
+        print(f"skidsteer: error: {result.summary['error']}", file=sys.stderr)
+    return result.exit_code
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    """``skidsteer list``."""
+    from controllers import CONTROLLERS
+    from sandbox.backends import BACKENDS
+
+    print("levels:")
+    for path in shipped_levels():
+        try:
+            description = tomllib.loads(path.read_text(encoding="utf-8")).get("description", "")
+        except (OSError, tomllib.TOMLDecodeError):
+            description = "(unreadable)"
+        print(f"  {path.stem:<28} {description}")
+    print("controllers:")
+    for name, description in CONTROLLERS.describe().items():
+        print(f"  {name:<28} {description}")
+    from controllers.plugins import describe_plugins
+
+    plugins = describe_plugins()
+    if plugins:
+        print("installed controller plug-ins (entry points 'skidsteer.controllers'):")
+        for name, description in plugins.items():
+            print(f"  {name:<28} {description}")
+    print("backends:")
+    for name, description in BACKENDS.describe().items():
+        print(f"  {name:<28} {description}")
+    return 0
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    """``skidsteer schema``."""
+    from sandbox.world.level import Level
+
+    if args.markdown:
+        from sandbox.outputs.docs import level_reference
+
+        print(level_reference(), end="")
+    else:
+        schema = Level.model_json_schema()
+        schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+        print(json.dumps(schema, indent=2))
+    return 0
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    """``skidsteer identify``."""
+    from sandbox.tools.identify import identify_icr
+
+    level = _level_or_default(args.level, args.set or [])
+    fit = identify_icr(level)
+    data = fit.to_json()
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        d = level.robot.track_gauge_m
+        print(f"ICR identification of {level.robot.name} (track gauge d = {d:.4f} m)")
+        print(f"  y_ICRl = {data['y_icr_left_m']:+.4f} m   (track line at {+d / 2:+.4f} m)")
+        print(f"  y_ICRr = {data['y_icr_right_m']:+.4f} m   (track line at {-d / 2:+.4f} m)")
+        print(f"  x_ICRv = {data['x_icr_v_m']:+.4f} m")
+        print(f"  chi    = {data['chi']:.4f}   (effective gauge / real gauge)")
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """``skidsteer compare``."""
+    import shlex
+
+    from controllers.plugins import resolve_controller
+    from sandbox.outputs.compare import compare, write_comparison
+    from sandbox.world.level import load_level
+
+    paths = [resolve_level(a) for a in args.levels] if args.levels else shipped_levels()
+    levels = [(load_level(p, args.set or []), str(p)) for p in paths]
+    names = [n.strip() for n in args.controllers.split(",") if n.strip()]
+    for name in names:
+        resolve_controller(name)  # unknown names and broken plug-ins fail before any run
+    seeds = list(range(args.seeds)) if args.seeds else None
+    runs = compare(levels, names, backend=args.backend, seeds=seeds,
+                   params=parse_params(args.param or []), progress=not args.quiet)
+    out = Path(args.out)
+    command = "skidsteer compare " + " ".join(shlex.quote(a) for a in sys.argv[2:])
+    write_comparison(runs, out, args.backend, command,
+                     Path(args.junit) if args.junit else None)
+    failed = [r for r in runs if not r.summary["passed"]]
+    if not args.quiet:
+        print((out / "comparison.md").read_text(encoding="utf-8"))
+        print(f"{len(runs) - len(failed)}/{len(runs)} runs passed -> {out}")
+    return 1 if failed else 0
+
+
+def _level_or_default(arg: str | None, overrides: Sequence[str]) -> Any:
+    """The level ``arg`` names, or (no argument) the default level, with ``--set`` items."""
+    from sandbox.world.level import default_level, load_level
+
+    if arg:
+        return load_level(resolve_level(arg), overrides)
+    return default_level(overrides)
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    """``skidsteer calibrate``."""
+    import numpy as np
+
+    from sandbox.sensing.vision.calibration import calibrate
+
+    level = _level_or_default(args.level, args.set or [])
+    camera = level.sensor.camera
+    fit = calibrate(camera, np.random.default_rng(args.seed), args.views, arena=level.arena)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fit.save(out)
+    k = fit.camera_matrix
+    print(f"calibrated from {fit.n_views} rendered checkerboard views; "
+          f"reprojection RMS {fit.rms_px:.3f} px")
+    print(f"  {'':>6} {'model':>10} {'recovered':>10}")
+    for name, true, found in (
+        ("fx", camera.focal_px, k[0][0]), ("fy", camera.focal_px, k[1][1]),
+        ("cx", camera.principal_x_px or (camera.width_px - 1) / 2, k[0][2]),
+        ("cy", camera.principal_y_px or (camera.height_px - 1) / 2, k[1][2]),
+        *zip(("k1", "k2", "p1", "p2", "k3"), camera.distortion, fit.dist_coeffs, strict=True),
+    ):
+        print(f"  {name:>6} {true:>10.5g} {found:>10.5g}")
+    print(f"-> {out}  (reference it from a level: [sensor.camera] calibration = \"{out}\")")
+    return 0
+
+
+def cmd_frames(args: argparse.Namespace) -> int:
+    """``skidsteer frames``."""
+    from sandbox.sim.runner import run_level
+    from sandbox.world.level import load_level
+
+    path = resolve_level(args.level)
+    level = load_level(path, args.set or [])
+    out = Path(args.out)
+    result = run_level(level, controller=args.controller,
+                       params=parse_params(args.param or []), backend=args.backend,
+                       seed=args.seed, duration_s=args.duration, plots=False,
+                       progress=not args.quiet, level_file=str(path), frames_dir=out)
+    frames = len(list(out.glob("frame_*.png")))
+    print(f"{frames} frames ({level.sensor.camera.width_px} x {level.sensor.camera.height_px} "
+          f"px, {level.sensor.camera.fps:g} fps) and frames.csv -> {out}")
+    return 3 if result.summary.get("error") else 0
+
+
+# ------------------------------------------------------------------------------ parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="skidsteer",
+        description="Trajectory tracking on skid-steering robots: a pymunk sandbox.",
+        epilog="exit codes: 0 passed, 1 criteria failed, 2 bad input, 3 run stopped early",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = sub.add_parser(
+        "run",
+        help="run a level headless and write log.csv, summary.json and plots",
+        description="Run a level headless. Writes log.csv, summary.json, trajectory.png and "
+        "errors.png into --out. Exit code 0 when the level's pass criteria hold, 1 when "
+        "they do not, 2 on bad input, 3 when the run stopped early.",
+    )
+    add_run_options(run)
+    run.add_argument("--out", "-o", metavar="DIR", help="output folder (default: runs/NAME)")
+    run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    run.add_argument("--video", metavar="FILE", help="record the overhead camera's view "
+                     "(.mp4 or .gif), with the reference and the path drawn")
+    run.add_argument("--quiet", "-q", action="store_true", help="no progress bar or summary")
+    run.set_defaults(func=cmd_run)
+
+    lst = sub.add_parser("list", help="list levels, controllers and backends",
+                         description="List the shipped levels, controllers and backends.")
+    lst.set_defaults(func=cmd_list)
+
+    schema = sub.add_parser(
+        "schema", help="print the level file schema as JSON Schema",
+        description="Print the level schema as JSON Schema (for editors that complete TOML), "
+        "or as the Markdown reference with --markdown.",
+    )
+    schema.add_argument("--markdown", action="store_true", help="print docs/levels.md instead")
+    schema.set_defaults(func=cmd_schema)
+
+    cmp_ = sub.add_parser(
+        "compare",
+        help="run controllers side by side on levels; tables, plots, JUnit",
+        description="Run every level x controller (x seed) and write comparison.md, "
+        "comparison.json and one error-overlay plot per level. Without LEVEL: every shipped "
+        "level. Exit code 1 when any run fails its level's pass criteria.",
+    )
+    cmp_.add_argument("levels", nargs="*", metavar="LEVEL", help="level files or names")
+    cmp_.add_argument("--controllers", "-c", required=True, metavar="A,B,C",
+                      help="comma-separated controller names")
+    cmp_.add_argument("--backend", "-b", default="physics", help="physics (default) or kinematic")
+    cmp_.add_argument("--seeds", type=int, metavar="N",
+                      help="run seeds 0..N-1 (default: each level's own seed)")
+    cmp_.add_argument("--param", "-p", action="append", metavar="NAME=VALUE",
+                      help="a parameter for every controller")
+    cmp_.add_argument("--set", action="append", metavar="KEY=VALUE",
+                      help="override a field of every level")
+    cmp_.add_argument("--out", "-o", default="runs/compare", metavar="DIR",
+                      help="output folder (default: runs/compare)")
+    cmp_.add_argument("--junit", metavar="FILE", help="also write a JUnit XML report")
+    cmp_.add_argument("--quiet", "-q", action="store_true", help="no progress bar or table")
+    cmp_.set_defaults(func=cmd_compare)
+
+    ident = sub.add_parser(
+        "identify",
+        help="fit the ICRs of a level's robot on the physics backend",
+        description="Drive the physics backend through constant wheel-speed manoeuvres "
+        "and fit y_ICRl, y_ICRr, x_ICRv (Martinez et al. 2005) and chi = (y_ICRl - y_ICRr)/d.",
+    )
+    ident.add_argument("level", nargs="?", help="a level file or name (default: the RP6)")
+    ident.add_argument("--set", action="append", metavar="KEY=VALUE",
+                       help="override a level field, e.g. robot.mu_lat=1.2")
+    ident.add_argument("--json", action="store_true", help="print JSON")
+    ident.set_defaults(func=cmd_identify)
+
+    cal = sub.add_parser(
+        "calibrate",
+        help="calibrate a level's overhead camera from rendered checkerboards",
+        description="Render checkerboard views through the level's camera model "
+        "([sensor.camera]), run OpenCV's calibration, and save a calibration file that a "
+        "level can reference ([sensor.camera] calibration = FILE).",
+    )
+    cal.add_argument("level", nargs="?", help="a level file or name (default: the default camera)")
+    cal.add_argument("--out", "-o", default="calibration.json", metavar="FILE",
+                     help="calibration file to write (default: calibration.json)")
+    cal.add_argument("--views", type=int, default=16, help="held board views (default 16)")
+    cal.add_argument("--seed", type=int, default=0, help="seed of the board poses and noise")
+    cal.add_argument("--set", action="append", metavar="KEY=VALUE",
+                     help="override a level field, e.g. sensor.camera.distortion=[-0.3,0.1,0,0,0]")
+    cal.set_defaults(func=cmd_calibrate)
+
+    frm = sub.add_parser(
+        "frames",
+        help="write the overhead camera's frames of a run as PNGs with the true poses",
+        description="Run a level headless and write every frame of its overhead camera as "
+        "a PNG, with frames.csv giving the true pose at each frame time (for developing "
+        "vision code).",
+    )
+    add_run_options(frm)
+    frm.add_argument("--out", "-o", required=True, metavar="DIR", help="output folder")
+    frm.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    frm.set_defaults(func=cmd_frames)
+
+    from sandbox.cli.play import add_play_commands  # neither pygame nor the simulation yet
+    from sandbox.cli.sweep import add_sweep_command
+
+    add_play_commands(sub)
+    add_sweep_command(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: parse, dispatch, turn user errors into one line and exit code 2."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        code: int = args.func(args)
+    except SandboxError as exc:
+        print(f"skidsteer: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # pragma: no cover - `skidsteer schema | head`
+        return 0
+    return code
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

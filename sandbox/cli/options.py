@@ -1,0 +1,75 @@
+"""Options and helpers every command shares: level lookup, --param parsing, the summary print.
+
+The subcommands (``run``, ``frames``, ``play``, ``sweep``, ...) import these from here, so no
+command module imports another.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from sandbox.world.errors import SandboxError
+
+
+def parse_params(items: Sequence[str]) -> dict[str, Any]:
+    """``--param NAME=VALUE`` items as a dict; values parsed as TOML (bare words: strings)."""
+    from sandbox.world.level import parse_value
+
+    params: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise SandboxError(f"--param {item!r}: expected NAME=VALUE")
+        params[key.strip()] = parse_value(value.strip())
+    return params
+
+
+def print_summary(summary: dict[str, Any], out: Path) -> None:
+    """A short human-readable account of a run."""
+
+    def cm(key: str) -> str:
+        value = summary.get(key)
+        return "n/a" if value is None else f"{100 * value:.2f} cm"
+
+    settle = summary.get("settle_time_s")
+    rms_heading = summary.get("rms_heading_error_rad")
+    lines = [
+        f"level {summary['level']}  controller {summary['controller']}  "
+        f"backend {summary['backend']}  seed {summary['seed']}",
+        f"  simulated {summary['simulated_s']:.2f} s in {summary['wall_time_s']:.2f} s "
+        f"({summary['physics_steps']} physics steps, "
+        f"{(summary['physics_steps_per_s'] or 0):,.0f} steps/s)",
+        f"  position error: max {cm('max_position_error_m')}, rms {cm('rms_position_error_m')}, "
+        f"max after settle {cm('max_position_error_after_settle_m')}, "
+        f"final {cm('final_position_error_m')}",
+        "  heading error rms "
+        + ("n/a" if rms_heading is None else f"{rms_heading:.4f} rad")
+        + "  settle time "
+        + ("never" if settle is None else f"{settle:.2f} s"),
+    ]
+    for name, c in summary["criteria"].items():
+        value = "n/a" if c["value"] is None else f"{c['value']:.4g}"
+        verdict = "ok  " if c["passed"] else "FAIL"
+        lines.append(f"  {verdict} {name} = {value} (limit {c['limit']:g})")
+    lines.append(("PASSED" if summary["passed"] else "FAILED") + f"  -> {out}")
+    print("\n".join(lines))
+
+
+def add_run_options(parser: argparse.ArgumentParser) -> None:
+    """LEVEL and the options of every command that runs one level (run, frames, play)."""
+    parser.add_argument("level", help="a level file, or the name of a shipped level")
+    parser.add_argument("--controller", "-c", help="controller (default: the level's): a "
+                        "registered name, path/to/file.py:Class or package.module:Class")
+    parser.add_argument("--param", "-p", action="append", metavar="NAME=VALUE",
+                        help="controller parameter")
+    parser.add_argument("--backend", "-b", default="physics",
+                        help="physics (default) or kinematic")
+    parser.add_argument("--seed", type=int, help="random seed (default: the level's)")
+    parser.add_argument("--duration", type=float, metavar="S", help="run length [s]")
+    parser.add_argument(
+        "--set", action="append", metavar="KEY=VALUE",
+        help="override a level field by dotted path, e.g. robot.com_offset_x_m=0.02",
+    )

@@ -1,0 +1,189 @@
+"""The ``skidsteer play`` and ``skidsteer replay`` subcommands.
+
+``add_play_commands`` adds both to the main parser. Importing this module is cheap: the
+simulation is imported when a command runs, and pygame only when a window opens, so
+``replay --headless`` runs without it.
+
+Exit codes are those of ``skidsteer run``: 0 the level's criteria hold, 1 they do not,
+2 bad input (raised as ``SandboxError``, printed by the main entry point), 3 the run
+stopped early (a session ended before the level's duration) or a replay did not
+reproduce its recording's log.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from sandbox.world.errors import SandboxError
+
+if TYPE_CHECKING:  # the simulation stack is imported when a command runs, not to parse
+    from sandbox.play.game import GameResult
+    from sandbox.play.session import Session
+
+EXIT_DIVERGED = 3
+"""Exit code of a replay whose log differs from the recorded one."""
+
+
+def add_play_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``play`` and ``replay`` subcommands to the main parser's subparsers."""
+    play = sub.add_parser(
+        "play",
+        help="drive a level interactively in a window (keyboard override, game, record)",
+        description="Open a window on a level: the controller drives (AUTOPILOT) and the "
+        "arrow keys or WASD override it while held; Space switches the autopilot off. "
+        "With --manual it is a game: you drive, and at the end your figures are ranked "
+        "against every registered controller's on the same level. Press H in the window "
+        "for the keys. At the end the outputs of `skidsteer run` are written to --out.",
+    )
+    from sandbox.cli.options import add_run_options
+
+    add_run_options(play)
+    play.add_argument("--manual", action="store_true",
+                      help="play it yourself: autopilot off, ranked against the controllers")
+    play.add_argument("--record", metavar="FILE", help="record the session's inputs (JSON)")
+    play.add_argument("--max-frames", type=int, metavar="N",
+                      help="end the session after N frames (automation)")
+    play.add_argument("--speed", type=float, default=1.0, metavar="X",
+                      help="initial simulation speed (default 1: real time)")
+    play.add_argument("--out", "-o", metavar="DIR",
+                      help="output folder (default: runs/play-LEVEL)")
+    play.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    play.add_argument("--no-compare", action="store_true",
+                      help="do not run the controllers to rank a game")
+    play.set_defaults(func=cmd_play)
+
+    replay = sub.add_parser(
+        "replay",
+        help="replay a recorded play session, in a window or headless",
+        description="Rebuild a session from a --record file (level content, backend, seed, "
+        "controller and every per-step input) and reproduce its log bit for bit, writing "
+        "the outputs of `skidsteer run` to --out. Exit code 3 when the log differs from "
+        "the recorded one.",
+    )
+    replay.add_argument("file", help="a recording written by `skidsteer play --record`")
+    replay.add_argument("--headless", action="store_true", help="no window")
+    replay.add_argument("--out", "-o", metavar="DIR",
+                        help="output folder (default: runs/replay-LEVEL)")
+    replay.add_argument("--max-frames", type=int, metavar="N",
+                        help="close the window after N frames (the rest replays headless)")
+    replay.add_argument("--speed", type=float, default=1.0, metavar="X",
+                        help="initial simulation speed in the window (default 1)")
+    replay.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    replay.add_argument("--no-compare", action="store_true",
+                        help="do not rank a recorded game against the controllers")
+    replay.set_defaults(func=cmd_replay)
+
+
+def _check_positive(name: str, value: float | None) -> None:
+    if value is not None and not value > 0:
+        raise SandboxError(f"{name} must be positive (got {value})")
+
+
+def rank_game(session: Session, summary: dict[str, Any]) -> GameResult:
+    """Rank a finished game against every registered controller, for as long as it ran."""
+    from sandbox.play.game import compare_with_controllers
+
+    sim = session.sim
+    return compare_with_controllers(
+        session.level, summary, backend=sim.backend_name, seed=sim.seed,
+        duration_s=sim.time if sim.time > 0 else sim.duration_s,
+    )
+
+
+def cmd_play(args: argparse.Namespace) -> int:
+    """``skidsteer play``."""
+    from controllers.plugins import resolve_controller
+    from sandbox.cli.options import parse_params
+    from sandbox.play.session import PlaySetup, Session
+    from sandbox.world.level import load_level
+    from sandbox.world.shipped import resolve_level
+
+    _check_positive("--speed", args.speed)
+    _check_positive("--duration", args.duration)
+    if args.max_frames is not None and args.max_frames < 0:
+        raise SandboxError(f"--max-frames must not be negative (got {args.max_frames})")
+    path = resolve_level(args.level)
+    overrides = tuple(args.set or [])
+    level = load_level(path, overrides)
+    name = args.controller or level.controller.name
+    resolve_controller(name)  # unknown names and broken plug-ins fail before the window
+    session = Session(PlaySetup(
+        level=level, controller=name, params=parse_params(args.param or []),
+        backend=args.backend, seed=args.seed, duration_s=args.duration,
+        level_file=str(path), overrides=overrides, manual=args.manual,
+    ))
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    from sandbox.play.app import PlayApp
+
+    app = PlayApp(session, manual=args.manual, speed=args.speed,
+                  compare=None if args.no_compare else rank_game)
+    try:
+        app.run(max_frames=args.max_frames)
+        result = app.finish()
+    finally:
+        app.close()
+    out = Path(args.out) if args.out else Path("runs") / f"play-{level.name}"
+    record = Path(args.record) if args.record else None
+    return _write_and_report(session, result.summary, result.game, out, args.no_plots, record)
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """``skidsteer replay``."""
+    from sandbox.play.record import load_recording
+    from sandbox.play.session import PlaySetup, ReplayCursor, Session, replay_matches
+
+    _check_positive("--speed", args.speed)
+    recording = load_recording(Path(args.file))
+    session = Session(PlaySetup.from_recording(recording))
+    cursor = ReplayCursor(recording.inputs)
+    if args.headless:
+        cursor.drain(session)
+    else:
+        os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+        from sandbox.play.app import PlayApp
+
+        app = PlayApp(session, replay=cursor, speed=args.speed,
+                      title=f"skidsteer replay - {session.level.name}")
+        try:
+            app.run(max_frames=args.max_frames)
+        finally:
+            app.close()
+        cursor.drain(session)  # whatever the window did not show, so the outputs are whole
+    summary = session.summary()
+    game = None
+    if recording.manual and not args.no_compare and len(session.sim.log):
+        game = rank_game(session, summary)
+    out = Path(args.out) if args.out else Path("runs") / f"replay-{session.level.name}"
+    code = _write_and_report(session, summary, game, out, args.no_plots, None)
+    if not replay_matches(session, recording):
+        print(f"skidsteer: error: the replay's log differs from the one recorded in "
+              f"{args.file}", file=sys.stderr)
+        return EXIT_DIVERGED
+    return code
+
+
+def _write_and_report(session: Session, summary: dict[str, Any], game: GameResult | None,
+                      out: Path, no_plots: bool, record: Path | None) -> int:
+    from sandbox.cli.options import print_summary
+    from sandbox.sim.runner import RunResult, write_outputs
+
+    result = RunResult(summary, session.sim, out)
+    result.files = write_outputs(result, out, plots=not no_plots)
+    if game is not None:
+        (out / "game.json").write_text(json.dumps(game.to_json(), indent=2) + "\n",
+                                       encoding="utf-8")
+    if record is not None:
+        session.recording().save(record)
+    print_summary(summary, out)
+    if game is not None:
+        print("\n".join(game.table()))
+    if record is not None:
+        print(f"recorded -> {record}")
+    if summary.get("error"):
+        print(f"skidsteer: {summary['error']}", file=sys.stderr)
+    return result.exit_code

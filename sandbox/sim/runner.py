@@ -1,0 +1,237 @@
+"""Headless level runs: the control loop, the outputs (log, summary, plots), exit codes.
+
+``run_level`` steps a :class:`~sandbox.sim.simulation.Simulation` with a controller until the
+level's duration, then writes into the output folder:
+
+- ``log.csv``: one row per control step (columns in ``sandbox.sim.log.COLUMNS``);
+- ``summary.json``: the run's identity, timing and error figures, the criteria and
+  ``passed``; ``error`` holds the message when the run stopped early;
+- ``trajectory.png`` and ``errors.png`` (unless plots are off).
+
+A run that fails midway (a controller that raises or returns a non-finite command)
+stops there and still writes its log and summary.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from controllers import Controller, controller_params, make_controller
+from sandbox.sim.metrics import check_criteria, estimate_metrics, tracking_metrics
+from sandbox.sim.simulation import CommandError, Simulation
+from sandbox.world.errors import LevelError
+from sandbox.world.level import Level
+
+EXIT_PASSED = 0
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_ABORTED = 3
+
+
+@dataclass
+class RunResult:
+    """What a run produced."""
+
+    summary: dict[str, Any]
+    sim: Simulation
+    out_dir: Path | None = None
+    files: list[Path] = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        """Whether every criterion held and the run completed."""
+        return bool(self.summary["passed"])
+
+    @property
+    def exit_code(self) -> int:
+        """0 passed, 1 criteria failed, 3 the run stopped on an error."""
+        if self.summary.get("error"):
+            return EXIT_ABORTED
+        return EXIT_PASSED if self.passed else EXIT_FAILED
+
+
+def controller_parameters(level: Level, name: str, params: dict[str, Any] | None) -> dict[str, Any]:
+    """The parameters for controller ``name``: the level's, then ``params`` on top.
+
+    The level's ``controller.params`` belong to its default controller
+    (``controller.name``); ``controller.tuning.<name>`` tables give any controller's.
+    """
+    merged: dict[str, Any] = {}
+    if name == level.controller.name:
+        merged.update(level.controller.params)
+    merged.update(level.controller.tuning.get(name, {}))
+    merged.update(params or {})
+    return merged
+
+
+def run_level(
+    level: Level,
+    *,
+    controller: str | Controller | None = None,
+    params: dict[str, Any] | None = None,
+    backend: str = "physics",
+    seed: int | None = None,
+    duration_s: float | None = None,
+    out_dir: Path | None = None,
+    plots: bool = True,
+    progress: bool = False,
+    level_file: str | None = None,
+    video: Path | None = None,
+    frames_dir: Path | None = None,
+) -> RunResult:
+    """Run ``level`` headless and (when ``out_dir`` is given) write its outputs.
+
+    Args:
+        level: the validated level.
+        controller: a registered name, a controller object, or None for the level's.
+        params: controller parameters on top of the level's (only with a name).
+        backend: ``physics`` or ``kinematic``.
+        seed: the run's seed (None: the level's).
+        duration_s: overrides the level's duration [s].
+        out_dir: where to write log.csv, summary.json and the plots.
+        plots: whether to draw the plots.
+        progress: show a progress bar on stderr.
+        level_file: the level's path, recorded in the summary.
+        video: also record the overhead camera's view as this .mp4 or .gif.
+        frames_dir: also write every camera frame as a PNG, with frames.csv.
+    """
+    if controller is None or isinstance(controller, str):
+        name = controller or level.controller.name
+        ctrl = make_controller(name, controller_parameters(level, name, params))
+    else:
+        name = type(controller).__name__
+        ctrl = controller
+    try:
+        sim = Simulation(level, backend=backend, seed=seed, duration_s=duration_s)
+    except LevelError as exc:  # a backend's check of the level: name the level's file
+        if exc.source == "<level>" and level_file:
+            raise LevelError(level_file, exc.key, exc.problem) from None
+        raise
+    error: str | None = None
+    try:
+        ctrl.reset(level.robot, sim.rng.controller)
+    except Exception as exc:  # a user's controller may raise anything
+        error = f"controller {name!r} raised in reset at t = 0.000 s: {exc!r}"
+    camera = None
+    if video is not None or frames_dir is not None:
+        from sandbox.outputs.video import camera_recorder  # OpenCV only when it is needed
+
+        camera = camera_recorder(sim, video, frames_dir)
+        camera.capture()
+
+    obs = sim.observation
+    bar = _progress_bar(sim.total_steps, level.name) if progress else None
+    wall_start = time.perf_counter()
+    try:
+        while error is None and not sim.done:
+            try:
+                command = ctrl.control(obs)
+            except Exception as exc:  # a user's controller may raise anything
+                error = f"controller {name!r} raised at t = {sim.time:.3f} s: {exc!r}"
+                break
+            try:
+                obs = sim.step(command)
+            except CommandError as exc:
+                error = f"controller {name!r} at t = {sim.time:.3f} s: {exc}"
+                break
+            except Exception as exc:  # keep what was computed even if the simulation fails
+                error = f"simulation failed at t = {sim.time:.3f} s: {exc!r}"
+                break
+            if camera is not None:
+                camera.capture()
+            if bar is not None and sim.step_index % 50 == 0:
+                bar.update(50)
+    except KeyboardInterrupt:
+        error = f"interrupted at t = {sim.time:.3f} s"
+    finally:
+        wall = time.perf_counter() - wall_start
+        if bar is not None:
+            bar.close()
+        if camera is not None:
+            camera.close()
+
+    summary = make_summary(sim, name, controller_params(ctrl), wall, error, level_file)
+    result = RunResult(summary, sim, out_dir)
+    if out_dir is not None:
+        result.files = write_outputs(result, out_dir, plots=plots)
+    return result
+
+
+def make_summary(
+    sim: Simulation,
+    controller: str,
+    params: dict[str, Any],
+    wall_time_s: float,
+    error: str | None,
+    level_file: str | None,
+) -> dict[str, Any]:
+    """The summary.json content."""
+    level = sim.level
+    columns = sim.log.columns()
+    steps = sim.backend.physics_steps
+    summary: dict[str, Any] = {
+        "level": level.name,
+        "level_file": level_file,
+        "controller": controller,
+        "controller_params": params,
+        "backend": sim.backend_name,
+        "sensor": level.sensor.kind,
+        "seed": sim.seed,
+        "duration_s": sim.duration_s,
+        "simulated_s": sim.time,
+        "physics_hz": level.timing.physics_hz,
+        "control_hz": level.timing.control_hz,
+        "physics_steps": steps,
+        "control_steps": sim.step_index,
+        "wall_time_s": wall_time_s,
+        "physics_steps_per_s": steps / wall_time_s if wall_time_s > 0 else None,
+        "contact_steps": sim.backend.contacts,
+    }
+    x_icr_v = getattr(sim.backend, "x_icr_v", None)
+    if x_icr_v is not None:
+        summary["kinematic_x_icr_v_m"] = x_icr_v
+    if len(sim.log):
+        summary.update(tracking_metrics(columns, level.criteria))
+        if level.sensor.kind == "vision":
+            summary.update(estimate_metrics(columns))
+            summary["camera_frames"] = getattr(sim.sensor, "frames_released", None)
+            summary["detection_rate"] = getattr(sim.sensor, "detection_rate", None)
+        results = check_criteria(summary, level.criteria)
+    else:
+        results = []
+    summary["criteria"] = {
+        r.name: {"limit": r.limit, "value": r.value, "passed": r.passed} for r in results
+    }
+    summary["error"] = error
+    summary["passed"] = error is None and all(r.passed for r in results) and len(sim.log) > 0
+    return summary
+
+
+def write_outputs(result: RunResult, out_dir: Path, *, plots: bool = True) -> list[Path]:
+    """Write log.csv, summary.json and (optionally) the plots; return the paths."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    log_path = out_dir / "log.csv"
+    result.sim.log.write_csv(log_path)
+    files = [log_path]
+    summary_path = out_dir / "summary.json"
+    summary_path.write_text(json.dumps(result.summary, indent=2) + "\n", encoding="utf-8")
+    files.append(summary_path)
+    if plots and len(result.sim.log):
+        from sandbox.outputs.plots import (  # matplotlib is slow to import
+            plot_errors,
+            plot_trajectory,
+        )
+
+        files.append(plot_trajectory(result.sim, result.summary, out_dir / "trajectory.png"))
+        files.append(plot_errors(result.sim, result.summary, out_dir / "errors.png"))
+    return files
+
+
+def _progress_bar(total: int, label: str) -> Any:
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=label, unit="step", leave=False, disable=None)

@@ -1,0 +1,238 @@
+"""The simulation of one level, stepped at the control rate.
+
+Timing is fixed-step and multi-rate (STYLE section 4): the backend integrates at
+``timing.physics_hz``; the controller is asked for a command at ``timing.control_hz``
+and its command is held (zero-order hold) over ``timing.substeps`` physics steps.
+
+One run uses one seed. Its random streams are spawned from
+``numpy.random.SeedSequence(seed)`` in a fixed order (backend, controller, sensor), so
+the same level, controller and seed give bit-identical logs.
+
+>>> from sandbox.world.level import validate_level
+>>> level = validate_level({"name": "demo", "start": {"x_m": 0.5, "y_m": 0.5},
+...     "trajectory": {"kind": "line", "start_m": [0.5, 0.5]},
+...     "timing": {"duration_s": 1.0}})
+>>> sim = Simulation(level, backend="kinematic")
+>>> obs = sim.reset()
+>>> while not sim.done:
+...     obs = sim.step(WheelSpeeds(4.0, 4.0))
+>>> round(sim.state.pose.x - 0.5, 2)  # 1 s at up to 0.1 m/s, after the wheel lag
+0.09
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+
+import numpy as np
+
+from sandbox.backends import Backend, RobotState, make_backend
+from sandbox.sensing.pose import PoseSensor, SensorReading, TruthSensor
+from sandbox.sim.drive import saturate, twist_to_wheels
+from sandbox.sim.log import RunLog
+from sandbox.world.level import Level
+from sandbox.world.trajectories import Trajectory, make_trajectory
+from sandbox.world.types import (
+    Command,
+    Observation,
+    Pose,
+    TrackingError,
+    TwistCommand,
+    WheelSpeeds,
+    wrap_angle,
+)
+
+
+class CommandError(ValueError):
+    """A command is not a finite ``TwistCommand`` or ``WheelSpeeds``."""
+
+
+@dataclass(frozen=True, slots=True)
+class RandomStreams:
+    """The independent random generators of one run, spawned from its seed."""
+
+    backend: np.random.Generator
+    controller: np.random.Generator
+    sensor: np.random.Generator
+
+    @classmethod
+    def from_seed(cls, seed: int) -> RandomStreams:
+        """Spawn the streams from ``SeedSequence(seed)`` in a fixed order."""
+        children = np.random.SeedSequence(seed).spawn(3)
+        backend, controller, sensor = (np.random.default_rng(c) for c in children)
+        return cls(backend, controller, sensor)
+
+
+def make_sensor(level: Level, rng: np.random.Generator) -> PoseSensor:
+    """The pose sensor the level asks for."""
+    if level.sensor.kind == "vision":
+        from sandbox.sensing.vision.sensor import VisionSensor  # OpenCV only when it is needed
+
+        return VisionSensor(level, level.sensor.camera, rng)
+    return TruthSensor()
+
+
+def command_to_wheels(command: Command, level: Level) -> WheelSpeeds:
+    """A controller's command as saturated wheel speeds [rad/s].
+
+    Raises:
+        CommandError: the command has the wrong type or a non-finite value.
+    """
+    if isinstance(command, TwistCommand):
+        values: tuple[float, ...] = (command.u, command.v, command.r)
+        wheels = None
+    elif isinstance(command, WheelSpeeds):
+        values = (command.left, command.right)
+        wheels = command
+    else:
+        raise CommandError(
+            f"expected a TwistCommand or WheelSpeeds, got {type(command).__name__}"
+        )
+    for value in values:
+        numeric = type(value) is float or isinstance(value, numbers.Real)
+        if not numeric or not math.isfinite(value):
+            raise CommandError(f"non-finite or non-numeric value in {command!r}")
+    if wheels is None:
+        assert isinstance(command, TwistCommand)
+        return twist_to_wheels(
+            TwistCommand(float(command.u), float(command.v), float(command.r), command.mapping),
+            level.robot,
+        )
+    wheels = WheelSpeeds(float(wheels.left), float(wheels.right))
+    return saturate(wheels, level.robot.max_wheel_speed_radps)
+
+
+class Simulation:
+    """A level, a backend, a sensor and a reference, stepped one control period at a time.
+
+    Args:
+        level: the validated level.
+        backend: a registered backend name (``physics`` or ``kinematic``).
+        seed: the run's seed; ``None`` takes the level's.
+        duration_s: overrides the level's duration [s].
+    """
+
+    def __init__(
+        self,
+        level: Level,
+        *,
+        backend: str = "physics",
+        seed: int | None = None,
+        duration_s: float | None = None,
+    ) -> None:
+        self.level = level
+        self.backend_name = backend
+        self.seed = level.seed if seed is None else seed
+        self.rng = RandomStreams.from_seed(self.seed)
+        self.backend: Backend = make_backend(backend, level, self.rng.backend)
+        self.sensor: PoseSensor = make_sensor(level, self.rng.sensor)
+        self.trajectory: Trajectory = make_trajectory(level.trajectory)
+        timing = level.timing
+        self.control_dt = 1.0 / timing.control_hz
+        self.substeps = timing.substeps
+        duration = timing.duration_s if duration_s is None else duration_s
+        self.duration_s = duration
+        self.total_steps = max(1, round(duration * timing.control_hz))
+        self.log = RunLog(self.total_steps)
+        self.reset()
+
+    @property
+    def step_index(self) -> int:
+        """Control steps taken since the reset."""
+        return self._k
+
+    @property
+    def time(self) -> float:
+        """Simulation time [s], k * control period (exact, no accumulated sum)."""
+        return self._k * self.control_dt
+
+    @property
+    def done(self) -> bool:
+        """Whether the run has reached its duration."""
+        return self._k >= self.total_steps
+
+    @property
+    def state(self) -> RobotState:
+        """The robot's true state now."""
+        return self.backend.state()
+
+    @property
+    def reading(self) -> SensorReading:
+        """The sensor reading the controller sees now."""
+        return self._reading
+
+    def reset(self) -> Observation:
+        """Put the robot at the level's start and return the first observation."""
+        start = Pose(*self.level.start_pose_rad)
+        self.backend.reset(start)
+        self.sensor.reset(start)
+        self.log.clear()
+        self._k = 0
+        return self._observe()
+
+    def _observe(self) -> Observation:
+        state = self.backend.state()
+        self._state = state
+        self._reading = self.sensor.measure(state, self.backend.rock_poses())
+        self._reference = self.trajectory.sample(self.time)
+        self._obs = Observation(
+            self.time, self.control_dt, self._reading.pose, self._reference, state.wheels,
+            self._reading.fresh,
+        )
+        return self._obs
+
+    @property
+    def observation(self) -> Observation:
+        """The observation for the current control step."""
+        return self._obs
+
+    def step(self, command: Command, driver: str = "controller") -> Observation:
+        """Log this control step, apply ``command`` for one control period, observe again.
+
+        Args:
+            command: the command for this step.
+            driver: who issued it (``controller``, or ``keyboard`` in play mode).
+
+        Raises:
+            CommandError: the command is not a finite ``TwistCommand``/``WheelSpeeds``;
+                nothing is logged or advanced for it.
+        """
+        if self.done:
+            raise RuntimeError("the run is over; call reset()")
+        wheels = command_to_wheels(command, self.level)
+        state, ref, reading = self._state, self._reference, self._reading
+        pose = state.pose
+        err = TrackingError.between(pose, ref.pose)
+        self.log.append(
+            (
+                self.time,
+                pose.x,
+                pose.y,
+                pose.theta,
+                reading.pose.x,
+                reading.pose.y,
+                reading.pose.theta,
+                float(reading.fresh),
+                float(reading.detected),
+                ref.x,
+                ref.y,
+                ref.theta,
+                err.e1,
+                err.e2,
+                wrap_angle(err.e3),
+                wheels.left,
+                wheels.right,
+                state.wheels.left,
+                state.wheels.right,
+                state.twist.u,
+                state.twist.v,
+                state.twist.r,
+                float(self.backend.contacts),
+            ),
+            driver,
+        )
+        self.backend.advance(wheels, self.substeps)
+        self._k += 1
+        return self._observe()

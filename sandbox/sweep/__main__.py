@@ -1,7 +1,0 @@
-"""``python -m sandbox.sweep``: the ``sweep`` subcommand on its own."""
-
-import sys
-
-from sandbox.sweep.cli import main
-
-sys.exit(main())

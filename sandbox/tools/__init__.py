@@ -1,0 +1,1 @@
+"""Tools on top of the simulation: ICR identification, batch physics and sweeps."""

@@ -1,0 +1,642 @@
+"""Batch physics: many robots in one pymunk space, their track friction computed at once.
+
+:class:`BatchPhysics` is the ``physics`` backend (``sandbox.backends.physics``) for R
+robots at a time. Every robot is its own pymunk body in one shared space; shape filters
+keep robots from colliding with each other (they may overlap freely, as runs of the
+same level with different seeds do), and each robot has its own copy of its level's
+movable rocks. Per physics step the state of every body is read with one
+``pymunk.batch`` call, the friction of every robot's contacts is computed with numpy,
+vectorised over robots (and over contacts and bumps where the footprint is near a bump),
+and the forces are written back with one call. The arithmetic is the physics backend's
+(the per-contact recipe of REFERENCES.md, step by step), so each robot follows the path
+a single-robot :class:`~sandbox.backends.physics.PhysicsBackend` run would, to round-off.
+
+Levels in one batch may differ in the robot (friction, mass, geometry, wheel loop), the
+start pose and the stones, but must share the arena, the physics rate and the number of
+contact points per track.
+
+:func:`run_batch` runs a controller on every robot in lockstep and returns the same
+results :func:`sandbox.sim.runner.run_level` would; ``skidsteer sweep --batch N`` uses it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pymunk
+import pymunk.batch as pmb
+from numpy.typing import ArrayLike, NDArray
+
+from sandbox.backends import RobotState
+from sandbox.backends.physics import (
+    COLLISION_BUMP,
+    COLLISION_ROBOT,
+    COLLISION_ROCK,
+    COLLISION_WALL,
+    Contact,
+    add_bump_sensor,
+    add_robot,
+    add_rock,
+    add_walls,
+    bumps_under_tracks,
+    check_stability,
+    contact_points,
+    new_space,
+    non_robot_shape,
+    robot_state,
+    rock_poses,
+    track_wrench,
+)
+from sandbox.sim.drive import lag_factor
+from sandbox.world.errors import LevelError
+from sandbox.world.level import Bump, Level, Rock
+from sandbox.world.types import Pose, WheelSpeeds
+
+if TYPE_CHECKING:
+    from sandbox.sim.runner import RunResult
+
+FloatArray = NDArray[np.float64]
+
+_ROBOT_CATEGORY = 0b1
+"""Shape-filter category of the robots; their mask leaves it out, so robots never collide."""
+
+_READ = pmb.BodyFields.ANGLE | pmb.BodyFields.POSITION | pmb.BodyFields.VELOCITY | (
+    pmb.BodyFields.ANGULAR_VELOCITY
+)
+_WRITE = pmb.BodyFields.FORCE | pmb.BodyFields.TORQUE
+
+
+@dataclass(frozen=True, slots=True)
+class _Params:
+    """Per-robot constants, each an (R,) array (contact rows are (R, n))."""
+
+    c: FloatArray
+    cgx: FloatArray
+    cgy: FloatArray
+    mux: FloatArray
+    muy: FloatArray
+    eps: FloatArray
+    eps2: FloatArray
+    inv_eps: FloatArray
+    f_r: FloatArray
+    rr_l: FloatArray
+    rr_r: FloatArray
+    arm_l: FloatArray
+    arm_r: FloatArray
+    radius: FloatArray
+    lag: FloatArray
+    wmax: FloatArray
+    xs: FloatArray
+    nl: FloatArray
+    nr: FloatArray
+
+
+def _check_compatible(levels: Sequence[Level]) -> None:
+    first = levels[0]
+    for i, level in enumerate(levels[1:], start=1):
+        for what, a, b in (
+            ("arena", level.arena, first.arena),
+            ("timing.physics_hz", level.timing.physics_hz, first.timing.physics_hz),
+            ("robot.contacts_per_track", level.robot.contacts_per_track,
+             first.robot.contacts_per_track),
+        ):
+            if a != b:
+                raise LevelError(
+                    f"<batch level {i}>", what,
+                    f"every level of a batch must have the same {what} ({b!r}), got {a!r}",
+                )
+
+
+class BatchPhysics:
+    """R robots of the ``physics`` backend in one pymunk space.
+
+    Args:
+        levels: one level per robot (they must share the arena, the physics rate and
+            ``robot.contacts_per_track``).
+
+    Raises:
+        LevelError: the levels are not compatible, or a robot's friction step would be
+            unstable (``sandbox.backends.physics.check_stability``).
+    """
+
+    def __init__(self, levels: Sequence[Level]) -> None:
+        if not levels:
+            raise ValueError("a batch needs at least one level")
+        _check_compatible(levels)
+        self.levels = list(levels)
+        self.n = len(levels)
+        self.dt = 1.0 / levels[0].timing.physics_hz
+        specs = [lv.robot for lv in levels]
+        for spec in specs:
+            check_stability(spec, self.dt)
+        n_rows = specs[0].contacts_per_track
+
+        def col(values: Sequence[float]) -> FloatArray:
+            return np.array(values, dtype=np.float64)
+
+        layouts = [s.contact_layout() for s in specs]
+        c = col([s.half_gauge_m for s in specs])
+        cgy = col([s.com_offset_y_m for s in specs])
+        eps = col([s.slip_epsilon_mps for s in specs])
+        f_r = col([s.rolling_resistance for s in specs])
+        load_left = col([math.fsum(float(f) for f in lay.loads_n[:n_rows]) for lay in layouts])
+        load_right = col([math.fsum(float(f) for f in lay.loads_n[n_rows:]) for lay in layouts])
+        self._p = _Params(
+            c=c,
+            cgx=col([s.com_offset_x_m for s in specs]),
+            cgy=cgy,
+            mux=col([s.mu_long for s in specs]),
+            muy=col([s.mu_lat for s in specs]),
+            eps=eps,
+            eps2=eps * eps,
+            inv_eps=1.0 / eps,
+            f_r=f_r,
+            rr_l=f_r * load_left,
+            rr_r=f_r * load_right,
+            arm_l=c - cgy,
+            arm_r=c + cgy,
+            radius=col([s.wheel_radius_m for s in specs]),
+            lag=col([lag_factor(self.dt, s.wheel_time_constant_s) for s in specs]),
+            wmax=col([s.max_wheel_speed_radps for s in specs]),
+            xs=np.array([lay.x_m[:n_rows] for lay in layouts], dtype=np.float64),
+            nl=np.array([lay.loads_n[:n_rows] for lay in layouts], dtype=np.float64),
+            nr=np.array([lay.loads_n[n_rows:] for lay in layouts], dtype=np.float64),
+        )
+        self._specs = specs
+        self._contacts: list[list[Contact]] = [contact_points(s) for s in specs]
+        self._bumps = [[s for s in lv.stones if isinstance(s, Bump)] for lv in levels]
+
+        self._rock_specs = [[s for s in lv.stones if isinstance(s, Rock)] for lv in levels]
+        self._read = pmb.Buffer()
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+
+    @property
+    def physics_steps(self) -> int:
+        """Physics steps since the last reset (the same for every robot)."""
+        return self._steps
+
+    @property
+    def contacts(self) -> NDArray[np.int64]:
+        """Per robot: physics steps since the reset during which it touched a wall or rock."""
+        return self._contact_steps.copy()
+
+    def reset(self, poses: Sequence[Pose] | None = None) -> None:
+        """Put every robot at rest at its level's start (or at ``poses``), time zero.
+
+        The space is rebuilt, so that a run after a reset repeats bit for bit.
+        """
+        if poses is None:
+            poses = [Pose(*lv.start_pose_rad) for lv in self.levels]
+        if len(poses) != self.n:
+            raise ValueError(f"expected {self.n} poses, got {len(poses)}")
+        self._build_space(poses)
+        self._wl = np.zeros(self.n)
+        self._wr = np.zeros(self.n)
+        self._steps = 0
+        self._contact_steps = np.zeros(self.n, dtype=np.int64)
+        self._refresh()
+
+    def poses(self) -> FloatArray:
+        """Every robot's pose as an (R, 3) array of x [m], y [m], theta [rad] (unwrapped)."""
+        s = self._snap
+        return np.column_stack([s[:, 1], s[:, 2], s[:, 0]])
+
+    def wheel_speeds(self) -> FloatArray:
+        """Actual wheel speeds after the wheel loop, (R, 2): left, right [rad/s]."""
+        return np.column_stack([self._wl, self._wr])
+
+    def state(self, i: int) -> RobotState:
+        """Robot ``i``'s true state, as ``PhysicsBackend.state`` gives it."""
+        return robot_state(self._bodies[i], self._specs[i], self._steps * self.dt,
+                           WheelSpeeds(float(self._wl[i]), float(self._wr[i])))
+
+    def rock_poses(self, i: int) -> list[Pose]:
+        """Robot ``i``'s rocks, in the order of its level's stone list."""
+        return rock_poses(self._rock_specs[i], self._rock_bodies[i])
+
+    def view(self, i: int) -> RobotView:
+        """Robot ``i`` as a read-only object with the backend protocol's queries."""
+        return RobotView(self, i)
+
+    # ------------------------------------------------------------------ stepping
+
+    def advance(self, left: ArrayLike, right: ArrayLike, steps: int) -> None:
+        """Hold every robot's wheel speed command [rad/s] for ``steps`` physics steps.
+
+        Args:
+            left: (R,) left wheel commands [rad/s], clipped to each robot's top speed.
+            right: (R,) right wheel commands [rad/s].
+            steps: physics steps.
+        """
+        if steps <= 0:
+            return
+        p = self._p
+        cmd_l = np.asarray(left, dtype=np.float64).reshape(self.n)
+        cmd_r = np.asarray(right, dtype=np.float64).reshape(self.n)
+        if not (np.all(np.isfinite(cmd_l)) and np.all(np.isfinite(cmd_r))):
+            raise ValueError("wheel speed commands must be finite")
+        cmd_l = np.minimum(p.wmax, np.maximum(-p.wmax, cmd_l))
+        cmd_r = np.minimum(p.wmax, np.maximum(-p.wmax, cmd_r))
+
+        n, dt = self.n, self.dt
+        lag, radius, c = p.lag, p.radius, p.c
+        cgx, cgy, mux, muy = p.cgx, p.cgy, p.mux, p.muy
+        eps2, inv_eps, rr_l, rr_r = p.eps2, p.inv_eps, p.rr_l, p.rr_r
+        arm_l, arm_r = p.arm_l, p.arm_r
+        rows = [(p.xs[:, k], p.nl[:, k], p.nr[:, k]) for k in range(p.xs.shape[1])]
+        space, step = self._space, self._space.step
+        read = self._read
+        out, out_buf = self._out, self._out_buf
+        touching, on_bumps = self._touching, self._on_bumps
+        specs, contacts, bumps, bodies = self._specs, self._contacts, self._bumps, self._bodies
+        zeros = np.zeros(self.n)
+        sqrt, cos, sin = np.sqrt, np.cos, np.sin
+        wl, wr = self._wl, self._wr
+        contact_steps = self._contact_steps
+
+        for _ in range(steps):
+            wl = wl + lag * (cmd_l - wl)
+            wr = wr + lag * (cmd_r - wr)
+            read.clear()
+            pmb.get_space_bodies(space, _READ, read)
+            snap = np.frombuffer(read.float_buf(), dtype=np.float64).reshape(-1, 6)[:n]
+            angle, vwx, vwy, w = snap[:, 0], snap[:, 3], snap[:, 4], snap[:, 5]
+            co, si = cos(angle), sin(angle)
+            vx = co * vwx + si * vwy + w * cgy
+            vy = co * vwy - si * vwx - w * cgx
+            ul = vx - w * c
+            ur = vx + w * c
+            vl, vr = radius * wl, radius * wr
+            sxl = ul - vl
+            sxr = ur - vr
+            al = sxl * sxl + eps2
+            ar = sxr * sxr + eps2
+            gl = gr = hy = hm = zeros  # 0 + x is x: the same sums as the physics backend
+            for xk, nlk, nrk in rows:
+                sy = vy + w * xk
+                q = sy * sy
+                g = nlk / sqrt(al + q)
+                h = nrk / sqrt(ar + q)
+                gl = gl + g
+                gr = gr + h
+                g = (g + h) * sy
+                hy = hy + g
+                hm = hm + g * xk
+            t = _tanh(np.concatenate([ul * inv_eps, ur * inv_eps]))
+            fl = -mux * sxl * gl - rr_l * t[:n]
+            fr = -mux * sxr * gr - rr_r * t[n:]
+            fx = fl + fr
+            fy = -muy * hy
+            tq = -muy * hm - cgx * fy - arm_l * fl + arm_r * fr
+            if on_bumps:
+                # A robot whose footprint overlaps a bump (pymunk's sensor test, as in the
+                # physics backend) takes the physics backend's own point-by-point form.
+                for i in sorted(on_bumps):
+                    body = bodies[i]
+                    rotation = body.rotation_vector  # as the physics backend reads it
+                    near = bumps_under_tracks(
+                        specs[i], [bumps[i][j] for j in on_bumps[i]], body.position, rotation
+                    )
+                    if near:
+                        fx[i], fy[i], tq[i] = track_wrench(
+                            specs[i], contacts[i], float(vx[i]), float(vy[i]), float(w[i]),
+                            float(vl[i]), float(vr[i]), near, body.position, rotation,
+                        )
+            out[:n, 0] = co * fx - si * fy
+            out[:n, 1] = si * fx + co * fy
+            out[:n, 2] = tq
+            pmb.set_space_bodies(space, _WRITE, out_buf)
+            step(dt)
+            contact_steps += touching > 0
+
+        self._wl, self._wr = wl, wr
+        self._steps += steps
+        self._refresh()
+
+    def _refresh(self) -> None:
+        """Read every robot's (angle, x, y, vx, vy, w) for ``poses`` and views."""
+        self._read.clear()
+        pmb.get_space_bodies(self._space, _READ, self._read)
+        self._snap = np.frombuffer(self._read.float_buf(), dtype=np.float64).reshape(-1, 6)[
+            self._robot_records
+        ].copy()
+
+    # ------------------------------------------------------------------ the space
+
+    def _build_space(self, poses: Sequence[Pose]) -> None:
+        space = new_space()
+        robot_filter = pymunk.ShapeFilter(
+            categories=_ROBOT_CATEGORY, mask=pymunk.ShapeFilter.ALL_MASKS() ^ _ROBOT_CATEGORY
+        )
+        owner: dict[pymunk.Shape, frozenset[int]] = {}
+        bodies = []
+        for i, (spec, pose) in enumerate(zip(self._specs, poses, strict=True)):
+            body, shape = add_robot(space, spec, pose, robot_filter)
+            owner[shape] = frozenset((i,))
+            bodies.append(body)
+        add_walls(space, self.levels[0].arena)
+
+        # Immovable rocks are shared by the robots whose levels have them; movable rocks
+        # are copied per robot, and collisions across owners are ignored.
+        static_rocks: dict[tuple[float, float, float], pymunk.Shape] = {}
+        rock_bodies: list[list[pymunk.Body | None]] = []
+        for i, rocks in enumerate(self._rock_specs):
+            mine: list[pymunk.Body | None] = []
+            for rock in rocks:
+                if rock.mass_kg == 0.0:
+                    key = (rock.x_m, rock.y_m, rock.radius_m)
+                    shared = static_rocks.get(key)
+                    if shared is None:
+                        shared = add_rock(space, rock)[1]
+                        static_rocks[key] = shared
+                        owner[shared] = frozenset()
+                    owner[shared] = owner[shared] | {i}
+                    mine.append(None)
+                else:
+                    rock_body, rock_shape = add_rock(space, rock)
+                    owner[rock_shape] = frozenset((i,))
+                    mine.append(rock_body)
+            rock_bodies.append(mine)
+
+        # Bump sensors, shared by the robots whose levels have the same bump; a robot's
+        # overlaps are listed by its own level's bump index, in the order they began.
+        bump_owner: dict[pymunk.Shape, dict[int, int]] = {}
+        sensors: dict[tuple[float, float, float], pymunk.Shape] = {}
+        for i, bumps in enumerate(self._bumps):
+            for j, bump in enumerate(bumps):
+                key = (bump.x_m, bump.y_m, bump.radius_m)
+                sensor = sensors.get(key)
+                if sensor is None:
+                    sensor = add_bump_sensor(space, bump)
+                    sensors[key] = sensor
+                    bump_owner[sensor] = {}
+                bump_owner[sensor].setdefault(i, j)
+
+        touching = np.zeros(self.n, dtype=np.int64)
+        # Robot -> its overlapped bumps (indices into its level's bumps, in the order the
+        # overlaps began), for the robots that overlap one.
+        bump_lists: list[list[int]] = [[] for _ in range(self.n)]
+        on_bumps: dict[int, list[int]] = {}
+
+        def robot_of(arbiter: pymunk.Arbiter) -> int:
+            a, b = arbiter.shapes
+            return next(iter(owner[a if a.collision_type == COLLISION_ROBOT else b]))
+
+        def wall_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+            touching[robot_of(arbiter)] += 1
+
+        def wall_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+            touching[robot_of(arbiter)] -= 1
+
+        def rock_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+            robot = robot_of(arbiter)
+            if robot in owner[non_robot_shape(arbiter)]:
+                touching[robot] += 1
+            else:
+                arbiter.process_collision = False  # another robot's rock: ignored until apart
+
+        def rock_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+            robot = robot_of(arbiter)
+            if robot in owner[non_robot_shape(arbiter)]:
+                touching[robot] -= 1
+
+        def rocks_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+            a, b = arbiter.shapes
+            if not owner[a] & owner[b]:
+                arbiter.process_collision = False
+
+        def bump_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+            robot = robot_of(arbiter)
+            index = bump_owner[non_robot_shape(arbiter)].get(robot)
+            if index is not None:
+                bump_lists[robot].append(index)
+                on_bumps[robot] = bump_lists[robot]
+
+        def bump_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+            robot = robot_of(arbiter)
+            index = bump_owner[non_robot_shape(arbiter)].get(robot)
+            mine = bump_lists[robot]
+            if index is not None and index in mine:
+                mine.remove(index)
+                if not mine:
+                    on_bumps.pop(robot, None)
+
+        space.on_collision(COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin,
+                           separate=bump_separate)
+        space.on_collision(COLLISION_ROBOT, COLLISION_WALL, begin=wall_begin,
+                           separate=wall_separate)
+        space.on_collision(COLLISION_ROBOT, COLLISION_ROCK, begin=rock_begin,
+                           separate=rock_separate)
+        space.on_collision(COLLISION_ROCK, COLLISION_ROCK, begin=rocks_begin)
+
+        # Where each robot's record lies in pymunk's body iteration order.
+        ids = pmb.Buffer()
+        pmb.get_space_bodies(space, pmb.BodyFields.BODY_ID, ids)
+        order = {int(body_id): k for k, body_id in
+                 enumerate(np.frombuffer(ids.int_buf(), dtype=np.int64))}
+        records = np.array([order[b.id] for b in bodies], dtype=np.intp)
+        if not np.array_equal(records, np.arange(self.n)):  # pragma: no cover - pymunk order
+            raise RuntimeError("pymunk does not list the robots' bodies first, in order")
+        self._out = np.zeros((len(order), 3), dtype=np.float64)
+        self._out_buf = pmb.Buffer()
+        self._out_buf.set_float_buf(self._out)
+        self._space, self._bodies = space, bodies
+        self._robot_records = records
+        self._rock_bodies = rock_bodies
+        self._touching = touching
+        self._on_bumps = on_bumps
+
+
+def _tanh(x: FloatArray) -> FloatArray:
+    """``tanh`` element by element with the C library's ``math.tanh``, as the physics backend.
+
+    numpy's own SIMD ``tanh`` differs from it in the last bit for about a third of the
+    arguments; a robot pressed flat against a wall turns such a difference into a
+    visible one, so the batch uses the very same function.
+    """
+    return np.fromiter(map(math.tanh, x.ravel().tolist()), np.float64, x.size).reshape(x.shape)
+
+
+class RobotView:
+    """One robot of a :class:`BatchPhysics`, with the queries of the backend protocol.
+
+    ``advance`` and ``reset`` belong to the batch: a view that is asked to advance raises.
+    """
+
+    def __init__(self, batch: BatchPhysics, index: int) -> None:
+        self.batch = batch
+        self.index = index
+
+    @property
+    def physics_steps(self) -> int:
+        """Physics steps since the batch's reset."""
+        return self.batch.physics_steps
+
+    @property
+    def contacts(self) -> int:
+        """Physics steps during which this robot touched a wall or rock."""
+        return int(self.batch._contact_steps[self.index])
+
+    def reset(self, pose: Pose) -> None:
+        """Not for a single robot of a batch."""
+        raise RuntimeError("reset the whole batch with BatchPhysics.reset")
+
+    def advance(self, command: WheelSpeeds, steps: int) -> None:
+        """Not for a single robot of a batch."""
+        raise RuntimeError("advance the whole batch with BatchPhysics.advance")
+
+    def state(self) -> RobotState:
+        """This robot's true state."""
+        return self.batch.state(self.index)
+
+    def rock_poses(self) -> list[Pose]:
+        """This robot's rocks."""
+        return self.batch.rock_poses(self.index)
+
+
+# ------------------------------------------------------------------------ closed loop
+
+
+def run_batch(
+    levels: Sequence[Level],
+    controller: str,
+    *,
+    params: dict[str, Any] | None = None,
+    seeds: Sequence[int] | None = None,
+    duration_s: float | None = None,
+    level_file: str | None = None,
+) -> list[RunResult]:
+    """Run ``controller`` on every level in lockstep on one :class:`BatchPhysics`.
+
+    Each robot has its own controller, reference, sensor and log, built and seeded as
+    :class:`~sandbox.sim.simulation.Simulation` builds them, and its summary is the one
+    :func:`sandbox.sim.runner.run_level` would write for the same level and seed on the
+    ``physics`` backend (to round-off in the friction sums). A controller that raises or
+    returns a bad command stops its own robot (its summary holds the ``error``); the
+    others go on.
+
+    Args:
+        levels: one level per robot (compatible as :class:`BatchPhysics` requires, and
+            with the same timing).
+        controller: a controller spec (``controllers.make_controller``).
+        params: controller parameters on top of each level's.
+        seeds: one seed per robot (None: each level's own).
+        duration_s: run length for every robot, or None for the levels' (equal) duration.
+        level_file: recorded in the summaries.
+
+    Returns:
+        One :class:`~sandbox.sim.runner.RunResult` per robot, in order (its ``sim`` holds the
+        log; ``sandbox.sim.runner.write_outputs`` writes it as ``run_level`` does).
+    """
+    import time
+
+    from controllers import controller_params, make_controller
+    from sandbox.sim.runner import RunResult, controller_parameters, make_summary
+    from sandbox.sim.simulation import Simulation, command_to_wheels
+
+    timings = {(lv.timing.control_hz, lv.timing.duration_s if duration_s is None else duration_s)
+               for lv in levels}
+    if len(timings) != 1:
+        raise LevelError("<batch>", "timing", "every level of a batch needs the same control "
+                         "rate and duration")
+    seeds = [lv.seed for lv in levels] if seeds is None else list(seeds)
+    if len(seeds) != len(levels):
+        raise ValueError(f"expected {len(levels)} seeds, got {len(seeds)}")
+    try:
+        batch = BatchPhysics(levels)
+    except LevelError as exc:  # name the level's file, as run_level does
+        if exc.source == "<level>" and level_file:
+            raise LevelError(level_file, exc.key, exc.problem) from None
+        raise
+    sims: list[Simulation] = []
+    ctrls = []
+    for i, (level, seed) in enumerate(zip(levels, seeds, strict=True)):
+        # A kinematic Simulation is cheap to build; its backend is swapped for the batch's
+        # view of robot i, and it is reset again to observe that robot.
+        sim = Simulation(level, backend="kinematic", seed=seed, duration_s=duration_s)
+        sim.backend = batch.view(i)
+        sim.backend_name = "physics"
+        _observe(sim)
+        ctrl = make_controller(controller, controller_parameters(level, controller, params))
+        ctrl.reset(level.robot, sim.rng.controller)
+        sims.append(sim)
+        ctrls.append(ctrl)
+
+    n = len(levels)
+    substeps = sims[0].substeps
+    errors: list[str | None] = [None] * n
+    stopped_contacts: dict[int, int] = {}
+    running = np.ones(n, dtype=bool)
+    left, right = np.zeros(n), np.zeros(n)
+    start = time.perf_counter()
+    while running.any() and not sims[0].done:
+        for i in np.flatnonzero(running).tolist():
+            sim, ctrl = sims[i], ctrls[i]
+            try:
+                command = ctrl.control(sim.observation)
+            except Exception as exc:  # a user's controller may raise anything
+                errors[i] = f"controller {controller!r} raised at t = {sim.time:.3f} s: {exc!r}"
+                running[i] = False
+                stopped_contacts[i] = int(batch.contacts[i])
+                continue
+            try:
+                wheels = command_to_wheels(command, sim.level)
+            except ValueError as exc:
+                errors[i] = f"controller {controller!r} at t = {sim.time:.3f} s: {exc}"
+                running[i] = False
+                stopped_contacts[i] = int(batch.contacts[i])
+                continue
+            _log_step(sim, wheels)
+            left[i], right[i] = wheels.left, wheels.right
+        # Stopped robots get zero commands (they stay in the space but are not logged).
+        left[~running] = 0.0
+        right[~running] = 0.0
+        batch.advance(left, right, substeps)
+        for i in np.flatnonzero(running).tolist():
+            sims[i]._k += 1
+            _observe(sims[i])
+    wall = time.perf_counter() - start
+    results = []
+    for i, (sim, ctrl) in enumerate(zip(sims, ctrls, strict=True)):
+        summary = make_summary(sim, controller, controller_params(ctrl), wall / n, errors[i],
+                               level_file)
+        # A stopped robot's physics went on (commanded to rest); report its run's figures.
+        summary["physics_steps"] = sim.step_index * substeps
+        if i in stopped_contacts:
+            summary["contact_steps"] = stopped_contacts[i]
+        results.append(RunResult(summary, sim))
+    return results
+
+
+def _observe(sim: Any) -> None:
+    """Refresh a batch member's observation (``Simulation._observe``) after the batch moved."""
+    sim._observe()
+
+
+def _log_step(sim: Any, wheels: WheelSpeeds) -> None:
+    """Log one control step of a batch member as ``Simulation.step`` does, without advancing."""
+    from sandbox.world.types import TrackingError, wrap_angle
+
+    state, ref, reading = sim._state, sim._reference, sim._reading
+    pose = state.pose
+    err = TrackingError.between(pose, ref.pose)
+    sim.log.append(
+        (
+            sim.time, pose.x, pose.y, pose.theta,
+            reading.pose.x, reading.pose.y, reading.pose.theta,
+            float(reading.fresh), float(reading.detected),
+            ref.x, ref.y, ref.theta,
+            err.e1, err.e2, wrap_angle(err.e3),
+            wheels.left, wheels.right,
+            state.wheels.left, state.wheels.right,
+            state.twist.u, state.twist.v, state.twist.r,
+            float(sim.backend.contacts),
+        ),
+        "controller",
+    )

@@ -1,0 +1,287 @@
+"""Identification of the ICR kinematics of a robot from the physics backend.
+
+Martínez et al. 2005 (IJRR 24(10)) and Mandow et al. 2007 (IROS) describe a skid-steer
+robot by three instantaneous centres of rotation: those of the left and right tracks,
+at y_ICRl > 0 > y_ICRr, and that of the body, at x_ICRv. In the frame of ERRATA section
+4 (body x forward, y left):
+
+    r = (V_r - V_l) / (y_ICRl - y_ICRr)
+    u = (V_r y_ICRl - V_l y_ICRr) / (y_ICRl - y_ICRr)
+    v = -x_ICRv r
+
+Identification: drive constant belt speeds V = R W, wait for the steady state, measure
+the body-frame velocity (u, v, r) and fit the three coordinates by least squares over
+several manoeuvres. The model is linear in them once it is rearranged: the track ICRs
+are the points with the belt's velocity, so V_l = u - r y_ICRl and V_r = u - r y_ICRr,
+which gives per manoeuvre i
+
+    r_i y_ICRl = u_i - V_l,i,   r_i y_ICRr = u_i - V_r,i,   -r_i x_ICRv = v_i,
+
+three decoupled linear least-squares problems (a straight run, r = 0, carries no
+information about them). The effective-gauge factor is chi = (y_ICRl - y_ICRr) / d
+(REFERENCES.md, "ICR kinematics").
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sandbox.backends.physics import PhysicsBackend
+from sandbox.world.level import Arena, Level, StartPose
+from sandbox.world.types import Pose, WheelSpeeds
+
+DEFAULT_SPEED_FRACTIONS: tuple[tuple[float, float], ...] = (
+    (1.0, 0.0),
+    (0.0, 1.0),
+    (0.8, -0.4),
+    (-0.4, 0.8),
+    (0.6, -0.6),
+    (-0.6, 0.6),
+    (1.0, 0.5),
+    (0.5, 1.0),
+    (1.0, 0.2),
+    (0.2, 1.0),
+)
+"""Default manoeuvres as fractions of W_max (left, right): one track braked, one track
+reversing, spinning in place, and moderate radii, each mirrored."""
+
+OPEN_FLOOR_M = 200.0
+"""Side of the open floor the manoeuvres are driven on [m]."""
+
+
+@dataclass(frozen=True, slots=True)
+class Manoeuvre:
+    """One constant wheel-speed manoeuvre and its measured steady state.
+
+    Attributes:
+        wheel_left_radps, wheel_right_radps: commanded wheel speeds W [rad/s].
+        belt_left_mps, belt_right_mps: measured belt speeds V = R W [m/s].
+        u_mps, v_mps: mean steady-state surge and sway of the geometric centre [m/s].
+        r_radps: mean steady-state yaw rate [rad/s].
+        spread_radps: peak-to-peak yaw rate over the averaging window [rad/s] (steadiness).
+
+    """
+
+    wheel_left_radps: float
+    wheel_right_radps: float
+    belt_left_mps: float
+    belt_right_mps: float
+    u_mps: float
+    v_mps: float
+    r_radps: float
+    spread_radps: float
+
+    def to_json(self) -> dict[str, float]:
+        """Return a plain dictionary for JSON output."""
+        return {
+            "wheel_left_radps": self.wheel_left_radps,
+            "wheel_right_radps": self.wheel_right_radps,
+            "u_mps": self.u_mps,
+            "v_mps": self.v_mps,
+            "r_radps": self.r_radps,
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class IcrFit:
+    """Fitted ICR coordinates (Martínez et al. 2005) and the fit's quality.
+
+    Attributes:
+        y_icr_left_m: y_ICRl, the left track's ICR [m] (> 0).
+        y_icr_right_m: y_ICRr, the right track's ICR [m] (< 0).
+        x_icr_v_m: x_ICRv, the body's ICR along x [m]; v = -x_ICRv r.
+        chi: effective-gauge factor (y_ICRl - y_ICRr) / d [-].
+        track_gauge_m: the real gauge d [m].
+        rms_u_mps, rms_v_mps, rms_r_radps: RMS residuals of the fitted model's (u, v, r)
+            against the measured ones [m/s, m/s, rad/s].
+        manoeuvres: the manoeuvres used.
+
+    """
+
+    y_icr_left_m: float
+    y_icr_right_m: float
+    x_icr_v_m: float
+    chi: float
+    track_gauge_m: float
+    rms_u_mps: float
+    rms_v_mps: float
+    rms_r_radps: float
+    manoeuvres: tuple[Manoeuvre, ...]
+
+    def predict(self, belt_left: float, belt_right: float) -> tuple[float, float, float]:
+        """Predict (u [m/s], v [m/s], r [rad/s]) for belt speeds [m/s], eq. (4) with the fit."""
+        span = self.y_icr_left_m - self.y_icr_right_m
+        r = (belt_right - belt_left) / span
+        u = (belt_right * self.y_icr_left_m - belt_left * self.y_icr_right_m) / span
+        return u, -self.x_icr_v_m * r, r
+
+    def to_json(self) -> dict[str, Any]:
+        """Return a plain dictionary for JSON output."""
+        return {
+            "y_icr_left_m": self.y_icr_left_m,
+            "y_icr_right_m": self.y_icr_right_m,
+            "x_icr_v_m": self.x_icr_v_m,
+            "chi": self.chi,
+            "track_gauge_m": self.track_gauge_m,
+            "rms_u_mps": self.rms_u_mps,
+            "rms_v_mps": self.rms_v_mps,
+            "rms_r_radps": self.rms_r_radps,
+            "manoeuvres": [m.to_json() for m in self.manoeuvres],
+        }
+
+
+def open_floor(level: Level) -> Level:
+    """Copy ``level`` onto a large floor without walls or stones, robot in the middle."""
+    half = 0.5 * OPEN_FLOOR_M
+    return level.model_copy(
+        update={
+            "arena": Arena(width_m=OPEN_FLOOR_M, height_m=OPEN_FLOOR_M, walls=False),
+            "stones": [],
+            "start": StartPose(x_m=half, y_m=half, theta_deg=0.0),
+        }
+    )
+
+
+def measure_steady_state(
+    backend: PhysicsBackend,
+    wheels: WheelSpeeds,
+    settle_s: float | None = None,
+    window_s: float = 2.0,
+) -> Manoeuvre:
+    """Drive ``wheels`` [rad/s] from rest, let it settle, then average (u, v, r).
+
+    The robot starts at the floor's centre each time, so every manoeuvre is independent.
+    The belt speeds are those of the measured wheels (the wheel loop has settled).
+
+    Args:
+        backend: a physics backend on an open floor (:func:`open_floor`).
+        wheels: the wheel speed command [rad/s].
+        settle_s: time allowed to reach the steady state [s]; by default the larger of
+            3 s and ten wheel-loop time constants.
+        window_s: averaging window [s], sampled every 10 ms.
+
+    """
+    spec = backend.spec
+    if settle_s is None:
+        settle_s = max(3.0, 10.0 * spec.wheel_time_constant_s)
+    half = 0.5 * OPEN_FLOOR_M
+    backend.reset(Pose(half, half, 0.0))
+    dt = backend.dt
+    backend.advance(wheels, max(1, round(settle_s / dt)))
+    sample_steps = max(1, round(0.01 / dt))
+    samples = max(1, round(window_s / (sample_steps * dt)))
+    rows = np.empty((samples, 5))
+    for i in range(samples):
+        backend.advance(wheels, sample_steps)
+        state = backend.state()
+        rows[i] = (
+            state.twist.u,
+            state.twist.v,
+            state.twist.r,
+            state.wheels.left,
+            state.wheels.right,
+        )
+    mean = rows.mean(axis=0)
+    radius = spec.wheel_radius_m
+    return Manoeuvre(
+        wheel_left_radps=wheels.left,
+        wheel_right_radps=wheels.right,
+        belt_left_mps=radius * float(mean[3]),
+        belt_right_mps=radius * float(mean[4]),
+        u_mps=float(mean[0]),
+        v_mps=float(mean[1]),
+        r_radps=float(mean[2]),
+        spread_radps=float(np.ptp(rows[:, 2])),
+    )
+
+
+def fit_icr(manoeuvres: Sequence[Manoeuvre], track_gauge_m: float) -> IcrFit:
+    """Least-squares ICR coordinates from steady-state manoeuvres.
+
+    Solves r_i y_ICRl = u_i - V_l,i, r_i y_ICRr = u_i - V_r,i and -r_i x_ICRv = v_i in
+    the least-squares sense (module docstring).
+
+    Raises:
+        ValueError: fewer than two manoeuvres turn (|r| > 1e-6 rad/s).
+
+    """
+    turning = [m for m in manoeuvres if abs(m.r_radps) > 1e-6]
+    if len(turning) < 2:
+        raise ValueError("the ICR fit needs at least two manoeuvres that turn")
+    r = np.array([m.r_radps for m in manoeuvres])
+    u = np.array([m.u_mps for m in manoeuvres])
+    v = np.array([m.v_mps for m in manoeuvres])
+    vl = np.array([m.belt_left_mps for m in manoeuvres])
+    vr = np.array([m.belt_right_mps for m in manoeuvres])
+    rr = float(r @ r)
+    y_left = float(r @ (u - vl)) / rr
+    y_right = float(r @ (u - vr)) / rr
+    x_v = -float(r @ v) / rr
+    span = y_left - y_right
+    r_fit = (vr - vl) / span
+    u_fit = (vr * y_left - vl * y_right) / span
+    v_fit = -x_v * r_fit
+    return IcrFit(
+        y_icr_left_m=y_left,
+        y_icr_right_m=y_right,
+        x_icr_v_m=x_v,
+        chi=span / track_gauge_m,
+        track_gauge_m=track_gauge_m,
+        rms_u_mps=_rms(u_fit - u),
+        rms_v_mps=_rms(v_fit - v),
+        rms_r_radps=_rms(r_fit - r),
+        manoeuvres=tuple(manoeuvres),
+    )
+
+
+def _rms(values: NDArray[np.float64]) -> float:
+    return float(np.sqrt(np.mean(values**2)))
+
+
+def identify_icr(level: Level, speeds: Sequence[tuple[float, float]] | None = None) -> IcrFit:
+    """Identify y_ICRl, y_ICRr and x_ICRv of the level's robot on the physics backend.
+
+    Each manoeuvre holds constant wheel speeds from rest on an open floor (the level's
+    robot and timing; no walls, no stones), waits for the steady state (3 s, or ten
+    wheel-loop time constants if longer; :func:`measure_steady_state`) and averages the
+    body-frame velocity over 2 s; the ICRs are then fitted by least squares
+    (Martínez et al. 2005; module docstring).
+
+    Args:
+        level: the level whose robot and physics rate are used.
+        speeds: (left, right) wheel speeds [rad/s], one pair per manoeuvre; by default
+            ``DEFAULT_SPEED_FRACTIONS`` of the robot's W_max.
+
+    Returns:
+        The fitted ICRs, chi and the residuals.
+
+    Raises:
+        ValueError: a speed exceeds W_max or is not finite, or fewer than two
+            manoeuvres turn.
+        LevelError: the robot's friction step is unstable (see ``PhysicsBackend``).
+
+    """
+    spec = level.robot
+    wmax = spec.max_wheel_speed_radps
+    if speeds is None:
+        speeds = [(fl * wmax, fr * wmax) for fl, fr in DEFAULT_SPEED_FRACTIONS]
+    for left, right in speeds:
+        if not (math.isfinite(left) and math.isfinite(right)) or max(
+            abs(left), abs(right)
+        ) > wmax * (1.0 + 1e-12):
+            raise ValueError(
+                f"wheel speeds ({left}, {right}) rad/s must be finite and within "
+                f"W_max = {wmax} rad/s"
+            )
+    backend = PhysicsBackend(open_floor(level), np.random.default_rng(0))
+    manoeuvres = [
+        measure_steady_state(backend, WheelSpeeds(float(left), float(right)))
+        for left, right in speeds
+    ]
+    return fit_icr(manoeuvres, spec.track_gauge_m)

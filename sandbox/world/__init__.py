@@ -1,0 +1,1 @@
+"""The world model: levels, the robot, reference trajectories, value types, errors, registries."""
