@@ -4,7 +4,7 @@ The paper's experiments (section V) close the loop through a webcam at 15 frames
 second above a 2.4 m x 2.7 m arena. :class:`CameraSpec` describes such a camera: image
 size, intrinsics, lens distortion, mounting pose, sensor noise, exposure, frame rate and
 latency. :class:`CameraModel` is the geometry alone (K, distortion, extrinsics), the same
-equations as ``cv2.projectPoints`` (REFERENCES.md, "Overhead-camera pose estimation"):
+equations as ``cv2.projectPoints``:
 
     x' = X_c / Z_c,  y' = Y_c / Z_c,  r^2 = x'^2 + y'^2
     x'' = x' (1 + k1 r^2 + k2 r^4 + k3 r^6) + 2 p1 x' y' + p2 (r^2 + 2 x'^2)
@@ -65,7 +65,8 @@ class CameraModel:
 
     Attributes:
         camera_matrix: K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] [px].
-        dist_coeffs: (k1, k2, p1, p2, k3) [-].
+        dist_coeffs: (k1, k2, p1, p2, k3) [-], or OpenCV's 12 terms (k1, k2, p1, p2, k3,
+            k4, k5, k6, s1, s2, s3, s4) with k4-k6 zero (a lens with thin-prism terms).
         rotation: R, world-to-camera rotation (X_c = R X_w + t).
         translation: t [m].
         width: image width [px].
@@ -107,13 +108,17 @@ class CameraModel:
 
     def distort(self, x: FloatArray, y: FloatArray) -> FloatArray:
         """Normalised undistorted coordinates to pixels (N, 2), OpenCV's equations."""
-        k1, k2, p1, p2, k3 = (float(c) for c in self.dist_coeffs)
+        k1, k2, p1, p2, k3 = (float(c) for c in self.dist_coeffs[:5])
         k = self.camera_matrix
         r2 = x * x + y * y
         radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
         xy2 = 2.0 * x * y
         xd = x * radial + p1 * xy2 + p2 * (r2 + 2.0 * x * x)
         yd = y * radial + p1 * (r2 + 2.0 * y * y) + p2 * xy2
+        if self.dist_coeffs.shape[0] >= 12:  # thin prism: x += s1 r^2 + s2 r^4, y likewise
+            s1, s2, s3, s4 = (float(c) for c in self.dist_coeffs[8:12])
+            xd = xd + r2 * (s1 + s2 * r2)
+            yd = yd + r2 * (s3 + s4 * r2)
         out = np.empty((x.shape[0], 2))
         out[:, 0] = k[0, 0] * xd + k[0, 1] * yd + k[0, 2]
         out[:, 1] = k[1, 1] * yd + k[1, 2]
@@ -245,7 +250,7 @@ class Camera:
         rotation = mounting_rotation(spec.roll_deg, spec.pitch_deg, spec.yaw_deg)
         self.model = CameraModel(
             _intrinsics(spec),
-            np.array(spec.distortion, dtype=np.float64),
+            np.array(spec.true_dist_coeffs, dtype=np.float64),
             rotation,
             -rotation @ position,
             spec.width_px,

@@ -1,11 +1,14 @@
 """Find the rocket plate in a frame and turn it into an arena pose (the paper's section V).
 
-The pipeline (REFERENCES.md, "Overhead-camera pose estimation"):
+The pipeline:
 
 1. Threshold on the plate's colour: the score is the plate's strongest BGR channel minus
    its weakest (R - B for the default orange plate), near zero on the grey floor and the
    neutral robot; the threshold is half the brightest score found, so it follows the
-   lighting.
+   lighting. The plate is present when the peak score clears a presence threshold:
+   0.35 x the configured contrast, or (``adaptive_threshold``) the region's median score
+   plus the larger of 8 noise sigmas (from the median absolute deviation) and 8 % of
+   the configured contrast, so that a dim or brightly gained frame still detects.
 2. The largest contour (``cv2.findContours``); too small: not detected.
 3. Centroid from ``cv2.moments`` of the filled contour: cx = m10/m00, cy = m01/m00.
 4. Heading from the contour point farthest from the centroid (the nose). With
@@ -23,7 +26,9 @@ The pipeline (REFERENCES.md, "Overhead-camera pose estimation"):
 
 The search runs in a region of interest around the last detection; when the plate is not
 found there (or touches the region's edge), the whole frame is searched. A plate cut by
-the image's edge is not detected (its centroid would be wrong).
+the image's edge is not detected (its centroid would be wrong); with ``plate_checks`` it
+is reported, flagged invalid, and every detection is checked against the plate's known
+outline (``plate_check``): ``valid`` and ``quality`` say how far to trust it.
 """
 
 from __future__ import annotations
@@ -36,7 +41,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sandbox.sensing.vision.camera import UNDISTORT_CRITERIA, CameraModel, CameraSpec
-from sandbox.sensing.vision.render import Image, polygon_centroid, rocket_plate
+from sandbox.sensing.vision.effects import SensorFrame, frame_pixels
+from sandbox.sensing.vision.plate_check import PlateCheck
+from sandbox.sensing.vision.shapes import Image, polygon_centroid, rocket_plate
 from sandbox.world.robot import RobotSpec
 from sandbox.world.types import wrap_angle
 
@@ -55,6 +62,9 @@ class Detection:
         v_px: centroid, image row (down) [px].
         area_px: plate area in the image [px^2].
         full_search: the plate was found by searching the whole frame.
+        valid: the plate checks passed (always True without ``plate_checks``).
+        quality: agreement with the plate's projected outline, IoU [0-1] (1 unchecked).
+        reason: why the detection is not valid ("" when it is).
     """
 
     x_m: float
@@ -64,6 +74,9 @@ class Detection:
     v_px: float
     area_px: float
     full_search: bool
+    valid: bool = True
+    quality: float = 1.0
+    reason: str = ""
 
 
 class HeadingUnwrapper:
@@ -132,6 +145,9 @@ class PlateDetector:
         self._pixels = np.zeros((6, 1, 2))
         self._rt = np.ascontiguousarray(model.rotation.T)
         self._centre = model.position
+        self._contrast = contrast
+        self._adaptive = spec.adaptive_threshold
+        self._checks = PlateCheck(model, plate, spec.plate_height_m) if spec.plate_checks else None
 
     def _to_plane(self, pixels: NDArray[np.float64]) -> NDArray[np.float64]:
         """Pixels (N, 1, 2) to world (x, y) (N, 2) [m] on the plate's plane."""
@@ -149,7 +165,7 @@ class PlateDetector:
         """Forget the last position (the next search covers the whole frame)."""
         self._last = None
 
-    def detect(self, frame: Image) -> Detection | None:
+    def detect(self, frame: Image | SensorFrame) -> Detection | None:
         """Find the plate in ``frame`` (H, W, 3) BGR; None when it is not seen."""
         if self._last is not None:
             u, v = self._last
@@ -159,9 +175,10 @@ class PlateDetector:
             y1 = min(int(v) + self._half + 1, self._height)
             if x0 < x1 and y0 < y1:
                 found = self._search(frame, x0, y0, x1, y1, full=False)
-                if found is not False:
+                if isinstance(found, Detection) and found.valid or found is None:
                     return self._finish(found)
-        return self._finish(self._search(frame, 0, 0, frame.shape[1], frame.shape[0], full=True))
+        found = self._search(frame, 0, 0, frame.shape[1], frame.shape[0], full=True)
+        return self._finish(found)
 
     def _finish(self, found: Detection | bool | None) -> Detection | None:
         if isinstance(found, Detection):
@@ -170,14 +187,27 @@ class PlateDetector:
         self._last = None
         return None
 
+    def presence_threshold(self, score: NDArray[np.uint8]) -> float:
+        """The peak score above which a plate is present in ``score`` [grey levels]."""
+        if not self._adaptive:
+            return self._min_score
+        sample = score if score.size <= 40000 else score[::4, ::4]
+        hist = cv2.calcHist([np.ascontiguousarray(sample)], [0], None, [256], [0, 256]).ravel()
+        cdf = np.cumsum(hist)
+        median = float(np.searchsorted(cdf, 0.5 * cdf[-1]))
+        dev = np.abs(np.arange(256) - median)
+        order = np.argsort(dev, kind="stable")
+        mad = float(dev[order][np.searchsorted(np.cumsum(hist[order]), 0.5 * cdf[-1])])
+        return median + max(8.0 * 1.4826 * max(mad, 0.5), 0.08 * self._contrast)
+
     def _search(
-        self, frame: Image, x0: int, y0: int, x1: int, y1: int, full: bool
+        self, frame: Image | SensorFrame, x0: int, y0: int, x1: int, y1: int, full: bool
     ) -> Detection | bool | None:
         """Detect in frame[y0:y1, x0:x1]; False: retry on the whole frame."""
-        roi = frame[y0:y1, x0:x1]
+        roi = frame_pixels(frame, x0, y0, x1, y1)
         score = cv2.subtract(cv2.extractChannel(roi, self._hi), cv2.extractChannel(roi, self._lo))
         peak = cv2.minMaxLoc(score)[1]
-        if peak < self._min_score:
+        if peak < self.presence_threshold(score):
             return None if full else False
         mask = cv2.threshold(score, 0.5 * peak, 255, cv2.THRESH_BINARY)[1]
         contours = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0]
@@ -191,7 +221,8 @@ class PlateDetector:
         if area < self._min_area:
             return None if full else False
         bx, by, bw, bh = cv2.boundingRect(contour)
-        if bx == 0 or by == 0 or bx + bw >= x1 - x0 or by + bh >= y1 - y0:
+        cut = bx == 0 or by == 0 or bx + bw >= x1 - x0 or by + bh >= y1 - y0
+        if cut and (not full or self._checks is None):
             # Cut by the region's edge: search the whole frame; cut by the image's edge,
             # the plate is partly out of view and its centroid would be wrong.
             return None if full else False
@@ -238,7 +269,30 @@ class PlateDetector:
             syy = b0 * j10 + b1 * j11
             axis = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
             theta = axis if abs(wrap_angle(axis - nose)) <= 0.5 * math.pi else axis + math.pi
-        return Detection(xc, yc, wrap_angle(theta), float(u_c), float(v_c), float(m00) / peak, full)
+        area_px = float(m00) / peak
+        if self._checks is None:
+            return Detection(xc, yc, wrap_angle(theta), float(u_c), float(v_c), area_px, full)
+        # The blob alone, in its box grown by a margin, against the plate's outline.
+        g = 8
+        wx0, wy0 = bx + x0 - g, by + y0 - g
+        blob = np.zeros((bh + 2 * g, bw + 2 * g), np.uint8)
+        cv2.drawContours(blob, [contour], 0, 255, cv2.FILLED, offset=(-bx + g, -by + g))
+        inside = cv2.mean(score, mask=mask)[0] if len(contours) == 1 else peak
+        pixels = float(cv2.countNonZero(blob))
+        result = self._checks.check(blob, (wx0, wy0), (xc, yc, theta), pixels, inside / peak)
+        reason = "cut by the image edge" if cut else result.reason
+        return Detection(
+            xc,
+            yc,
+            wrap_angle(result.theta_rad),
+            float(u_c),
+            float(v_c),
+            area_px,
+            full,
+            valid=not cut and result.valid,
+            quality=result.quality,
+            reason=reason,
+        )
 
 
 def annotate(

@@ -5,8 +5,8 @@ Frames are 8-bit BGR, as a colour webcam delivers them: the plate is found by it
 brightness threshold that uneven lighting breaks. Only the robot's small region is redrawn
 each frame, so colour costs little over grey.
 
-How a frame is made (ERRATA section 6: the errors the paper blames on the webcam's
-distortion and on detection noise need both to be modelled):
+How a frame is made (the errors the paper blames on the webcam's distortion and on
+detection noise need both to be modelled):
 
 - The static background is made once: the floor texture (tiles, mottling, stones as taped
   bumps) lives in world coordinates and is sampled through the per-pixel rays of the
@@ -37,338 +37,50 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sandbox.sensing.vision.camera import Camera, CameraSpec, FloatArray
-from sandbox.world.level import Arena, Bump, Level, Rock
-from sandbox.world.robot import RobotSpec
+from sandbox.sensing.vision.effects import (
+    AutoGain,
+    SensorFrame,
+    SensorNoise,
+    full_frame,
+    vignetting_gain,
+)
+from sandbox.sensing.vision.floor import floor_view
+from sandbox.sensing.vision.occluders import fill_polygon, occluder_polygon
+from sandbox.sensing.vision.scene import (
+    CHECKER_DARK,
+    CHECKER_LIGHT,
+    ROCK_BGR,
+    NoiseBank,
+    draw_walls,
+    lighting,
+)
+from sandbox.sensing.vision.shapes import (
+    CHASSIS_SIDE_BGR,
+    CHASSIS_TOP_BGR,
+    SHIFT,
+    SUPERSAMPLE,
+    TRACK_BGR,
+    Box,
+    Colour,
+    Image,
+    RobotShape,
+    RockShape,
+    densify,
+    polygon_centroid,
+    rocket_plate,
+)
+from sandbox.world.level import Bump, Level, Rock
 from sandbox.world.types import Pose
 
-Image = NDArray[np.uint8]
-Colour = tuple[float, float, float]
-"""A BGR colour [0-255]."""
-Box = tuple[int, int, int, int]
-"""A pixel rectangle (x0, y0, x1, y1), end-exclusive."""
-
-SHIFT = 4
-"""Fractional bits of the vertices given to ``cv2.fillPoly`` (1/16 px)."""
-SUPERSAMPLE = 8
-"""The plate is drawn at this many samples per pixel along each axis (coverage)."""
-
-WALL_HEIGHT_M = 0.10
-"""Height of the arena walls [m]. Assumption (the paper does not give it)."""
-WALL_THICKNESS_M = 0.03
-"""Thickness of the arena walls [m]. Assumption."""
-TILE_M = 0.40
-"""Size of the floor tiles whose seams give the floor structure [m]. Assumption."""
-TEXEL_M = 0.004
-"""Resolution of the world-space floor texture [m]."""
-
-ARENA_FLOOR_BGR = (168.0, 178.0, 186.0)
-LAB_FLOOR_BGR = (92.0, 96.0, 100.0)
-WALL_TOP_BGR = (205.0, 208.0, 212.0)
-WALL_FACE_BGR = (150.0, 154.0, 160.0)
-TAPE_BGR = (150.0, 192.0, 206.0)
-ROCK_BGR = (105.0, 112.0, 118.0)
-TRACK_BGR = (29.0, 28.0, 29.0)
-CHASSIS_SIDE_BGR = (32.0, 42.0, 32.0)
-CHASSIS_TOP_BGR = (50.0, 92.0, 50.0)
-CHECKER_DARK = 25.0
-CHECKER_LIGHT = 225.0
-
-
-# --------------------------------------------------------------------------- geometry
-
-
-def rocket_plate(robot: RobotSpec) -> FloatArray:
-    """The rocket-shaped plate's outline in the body frame, (N, 2) [m].
-
-    An ogive nose pointing along body +x, a tube and two swept fins at the back, sized to
-    the robot (length 0.76 L, fin span 0.72 W) and shifted so that its area centroid is the
-    body origin: the detected centroid is then the robot's position. The nose tip is the
-    contour point farthest from the centroid (the fin tips are about 25 % closer).
-    """
-    lp = 0.76 * robot.length_m
-    tube = 0.2 * robot.width_m
-    fin = 0.36 * robot.width_m
-    # The nose runs from the tip (x = lp / 2) to mid-length, y = tube sin(pi s / 2).
-    upper = [
-        ((0.5 - 0.5 * s) * lp, tube * math.sin(0.5 * math.pi * s)) for s in np.linspace(0, 1, 7)
-    ]
-    upper += [
-        (-0.30 * lp, tube),
-        (-0.47 * lp, fin),
-        (-0.50 * lp, 0.75 * tube),
-        (-0.46 * lp, 0.45 * tube),
-    ]
-    up = np.array(upper)
-    low = up[::-1].copy()
-    low[:, 1] *= -1.0
-    poly = np.concatenate([up, low[:-1]])
-    _, cx, cy = polygon_centroid(poly)
-    poly -= (cx, cy)
-    return densify(poly, 0.02 * robot.length_m / 0.18)
-
-
-def polygon_centroid(poly: FloatArray) -> tuple[float, float, float]:
-    """Area and centroid (area [m^2], x [m], y [m]) of a simple polygon (N, 2)."""
-    x, y = poly[:, 0], poly[:, 1]
-    x1, y1 = np.roll(x, -1), np.roll(y, -1)
-    cross = x * y1 - x1 * y
-    area = float(cross.sum() / 2.0)
-    return (
-        area,
-        float(((x + x1) * cross).sum() / (6 * area)),
-        float(((y + y1) * cross).sum() / (6 * area)),
-    )
-
-
-def densify(poly: FloatArray, step: float) -> FloatArray:
-    """Insert points along a closed polygon's edges (N, 2 or 3) so none exceeds ``step`` [m].
-
-    Straight world edges bend under lens distortion; drawing them densified keeps the
-    drawn shape on the distortion model.
-    """
-    out: list[FloatArray] = []
-    n = len(poly)
-    for i in range(n):
-        a, b = poly[i], poly[(i + 1) % n]
-        k = max(1, math.ceil(float(np.linalg.norm(b - a)) / step))
-        t = np.arange(k)[:, None] / k
-        out.append(a + t * (b - a))
-    return np.concatenate(out)
-
-
-def _box_corners(x0: float, x1: float, y0: float, y1: float, z0: float, z1: float) -> FloatArray:
-    return np.array(
-        [[x, y, z] for z in (z0, z1) for (x, y) in ((x0, y0), (x1, y0), (x1, y1), (x0, y1))]
-    )
-
-
-class RobotShape:
-    """The robot as seen from above: tracks, chassis and plate, in the body frame [m].
-
-    Attributes:
-        points: all outline points, (N, 3) [m] (x forward, y left, z up).
-        plate: the plate outline (M, 2) [m].
-        plate_height_m: height of the plate [m].
-    """
-
-    def __init__(self, robot: RobotSpec, plate_height_m: float) -> None:
-        h = max(plate_height_m, 0.01)  # the body's heights scale with the plate's
-        length, width = robot.length_m, robot.width_m
-        track_w = max(width - robot.track_gauge_m, 0.12 * width)
-        track_y = 0.5 * width - 0.5 * track_w
-        chassis_y = 0.5 * width - track_w
-        track_l = 0.5 * 0.96 * length
-        chassis_l = 0.5 * 0.94 * length
-        self.plate = rocket_plate(robot)
-        self.plate_height_m = plate_height_m
-        parts = [
-            _box_corners(
-                -track_l, track_l, track_y - 0.5 * track_w, track_y + 0.5 * track_w, 0, 0.6 * h
-            ),
-            _box_corners(
-                -track_l, track_l, -track_y - 0.5 * track_w, -track_y + 0.5 * track_w, 0, 0.6 * h
-            ),
-            _box_corners(-chassis_l, chassis_l, -chassis_y, chassis_y, 0.25 * h, 0.85 * h),
-            np.column_stack([self.plate, np.full(len(self.plate), plate_height_m)]),
-        ]
-        self.points: FloatArray = np.ascontiguousarray(np.concatenate(parts))
-        self.track_left = slice(0, 8)
-        self.track_right = slice(8, 16)
-        self.chassis = slice(16, 24)
-        self.chassis_top = slice(20, 24)
-        self.plate_slice = slice(24, 24 + len(self.plate))
-        self.radius_m = float(np.max(np.hypot(self.points[:, 0], self.points[:, 1])))
-
-
-# --------------------------------------------------------------------------- background
-
-
-def _smooth_field(
-    shape: tuple[int, int], cells: tuple[int, int], rng: np.random.Generator
-) -> NDArray[np.float32]:
-    """A smooth random field of unit standard deviation: coarse noise resized (cubic)."""
-    coarse = rng.standard_normal((max(cells[1], 2), max(cells[0], 2))).astype(np.float32)
-    field = cv2.resize(coarse, (shape[1], shape[0]), interpolation=cv2.INTER_CUBIC)
-    std = float(field.std())
-    result = np.asarray(field / std if std > 0 else field, dtype=np.float32)
-    return result
-
-
-class _Texture:
-    """A world-space floor texture: texel (i, j) is world (x0 + i t, y0 + j t)."""
-
-    def __init__(self, x0: float, y0: float, x1: float, y1: float) -> None:
-        self.x0, self.y0 = x0, y0
-        self.cols = math.ceil((x1 - x0) / TEXEL_M) + 1
-        self.rows = math.ceil((y1 - y0) / TEXEL_M) + 1
-        self.image = np.zeros((self.rows, self.cols, 3), np.float32)
-
-    def to_texel(self, xy: FloatArray) -> FloatArray:
-        result: FloatArray = (xy - (self.x0, self.y0)) / TEXEL_M
-        return result
-
-    def fixed(self, xy: FloatArray) -> NDArray[np.int32]:
-        return np.rint(self.to_texel(xy) * (1 << SHIFT)).astype(np.int32)
-
-
-def _floor(
-    camera: Camera, level_arena: Arena, bumps: Sequence[Bump], rng: np.random.Generator
-) -> NDArray[np.float32]:
-    """The floor seen through the camera, float BGR (H, W, 3), before lighting."""
-    spec = camera.spec
-    floor_xy = camera.floor_points(0.0)
-    finite = np.isfinite(floor_xy).all(axis=-1)
-    lo = floor_xy[finite].min(axis=0) - 0.1
-    hi = floor_xy[finite].max(axis=0) + 0.1
-    tex = _Texture(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
-    shape = (tex.rows, tex.cols)
-    strength = spec.floor_texture
-    w, h = level_arena.width_m, level_arena.height_m
-
-    tex.image[:] = LAB_FLOOR_BGR
-    arena_poly = tex.fixed(np.array([[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]]))
-    cv2.fillPoly(tex.image, [arena_poly], ARENA_FLOOR_BGR, cv2.LINE_AA, SHIFT)
-
-    # Mottling at three scales (2 cm, 10 cm, 50 cm), then tile seams.
-    mottle = np.zeros(shape, np.float32)
-    extent = (hi - lo).astype(float)
-    for scale, weight in ((0.02, 0.35), (0.10, 0.35), (0.50, 0.30)):
-        cells = (int(extent[0] / scale) + 2, int(extent[1] / scale) + 2)
-        mottle += weight * _smooth_field(shape, cells, rng)
-    tex.image *= (1.0 + 0.10 * strength * mottle)[..., None]
-    seam = np.ones(shape, np.float32)
-    for x in np.arange(TILE_M, w, TILE_M):
-        a, b = tex.fixed(np.array([[x, 0.0], [x, h]]))
-        cv2.line(seam, tuple(a), tuple(b), 1.0 - 0.25 * strength, 2, cv2.LINE_AA, SHIFT)
-    for y in np.arange(TILE_M, h, TILE_M):
-        a, b = tex.fixed(np.array([[0.0, y], [w, y]]))
-        cv2.line(seam, tuple(a), tuple(b), 1.0 - 0.25 * strength, 2, cv2.LINE_AA, SHIFT)
-    tex.image *= seam[..., None]
-
-    # Stones under tape: a rotated strip of tape over a slightly darker hump.
-    for bump in bumps:
-        angle = float(rng.uniform(0.0, math.pi))
-        c, s = math.cos(angle), math.sin(angle)
-        half_l, half_w = 1.8 * bump.radius_m, 1.2 * bump.radius_m
-        corners = np.array(
-            [[-half_l, -half_w], [half_l, -half_w], [half_l, half_w], [-half_l, half_w]]
-        )
-        world = corners @ np.array([[c, s], [-s, c]]) + (bump.x_m, bump.y_m)
-        cv2.fillPoly(tex.image, [tex.fixed(world)], TAPE_BGR, cv2.LINE_AA, SHIFT)
-        ring = np.linspace(0.0, 2.0 * math.pi, 24, endpoint=False)
-        hump = np.column_stack([np.cos(ring), np.sin(ring)]) * bump.radius_m + (bump.x_m, bump.y_m)
-        darker = (0.88 * TAPE_BGR[0], 0.88 * TAPE_BGR[1], 0.88 * TAPE_BGR[2])
-        cv2.fillPoly(tex.image, [tex.fixed(hump)], darker, cv2.LINE_AA, SHIFT)
-
-    tex.image = np.asarray(cv2.GaussianBlur(tex.image, (0, 0), 0.7), dtype=np.float32)
-    texel = tex.to_texel(floor_xy).astype(np.float32)
-    floor = cv2.remap(
-        tex.image, texel[..., 0], texel[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
-    )
-    return np.asarray(floor, dtype=np.float32)
-
-
-def _fill_world_polygon(
-    image: NDArray[np.float32] | Image,
-    camera: Camera,
-    points: FloatArray,
-    colour: Colour,
-) -> None:
-    """Project a closed world polygon (N, 3) and fill it; skipped if any point is not visible."""
-    if not camera.model.visible(points).all():
-        return
-    uv = camera.model.project(points)
-    cv2.fillPoly(image, [np.rint(uv * (1 << SHIFT)).astype(np.int32)], colour, cv2.LINE_AA, SHIFT)
-
-
-def _draw_walls(image: NDArray[np.float32], camera: Camera, arena: Arena) -> None:
-    """The four walls: inner faces first, then their tops (painter's order)."""
-    w, h, t, z = arena.width_m, arena.height_m, WALL_THICKNESS_M, WALL_HEIGHT_M
-    boxes = [(-t, w + t, -t, 0.0), (-t, w + t, h, h + t), (-t, 0.0, 0.0, h), (w, w + t, 0.0, h)]
-    inner = [
-        ((-t, 0.0), (w + t, 0.0)),
-        ((-t, h), (w + t, h)),
-        ((0.0, 0.0), (0.0, h)),
-        ((w, 0.0), (w, h)),
-    ]
-    for (ax, ay), (bx, by) in inner:
-        face = np.array([[ax, ay, 0.0], [bx, by, 0.0], [bx, by, z], [ax, ay, z]])
-        _fill_world_polygon(image, camera, densify(face, 0.02), WALL_FACE_BGR)
-    for x0, x1, y0, y1 in boxes:
-        top = np.array([[x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z]])
-        _fill_world_polygon(image, camera, densify(top, 0.02), WALL_TOP_BGR)
-
-
-def _lighting(camera: Camera, strength: float, rng: np.random.Generator) -> NDArray[np.float32]:
-    """Gain per pixel (H, W): vignetting, a lamp gradient and soft blobs, mean about 1."""
-    hgt, wid = camera.height, camera.width
-    u = np.linspace(-1.0, 1.0, wid, dtype=np.float32)[None, :]
-    v = np.linspace(-1.0, 1.0, hgt, dtype=np.float32)[:, None] * (hgt / wid)
-    r2 = (u * u + v * v) / (1.0 + (hgt / wid) ** 2)
-    angle = float(rng.uniform(0.0, 2.0 * math.pi))
-    gradient = math.cos(angle) * u + math.sin(angle) * v
-    blobs = _smooth_field((hgt, wid), (5, 4), rng)
-    gain = 1.05 - 0.35 * strength * r2 + 0.12 * strength * gradient + 0.06 * strength * blobs
-    result: NDArray[np.float32] = np.clip(gain, 0.3, 1.5).astype(np.float32)
-    return result
-
-
-class _RockShape:
-    """A rock's outline in its own frame: a base (z = 0) and a top, (N, 3) [m]."""
-
-    def __init__(self, rock: Rock, rng: np.random.Generator) -> None:
-        n = 14
-        ang = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
-        radius = rock.radius_m * (1.0 + 0.12 * rng.standard_normal(n)).clip(0.75, 1.2)
-        radius *= rock.radius_m / float(radius.max())
-        ring = np.column_stack([radius * np.cos(ang), radius * np.sin(ang)])
-        top_z = min(0.8 * rock.radius_m, 0.06)
-        self.base = np.column_stack([ring, np.zeros(n)])
-        self.top = np.column_stack([0.7 * ring, np.full(n, top_z)])
-        self.tint = float(rng.uniform(0.8, 1.15))
-        self.radius_m = rock.radius_m
-
-    def world(self, pose: Pose) -> tuple[FloatArray, FloatArray]:
-        c, s = math.cos(pose.theta), math.sin(pose.theta)
-        rot = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
-        off = np.array([pose.x, pose.y, 0.0])
-        return self.base @ rot + off, self.top @ rot + off
-
-
-# --------------------------------------------------------------------------- noise
-
-
-class NoiseBank:
-    """Precomputed Gaussian noise, cut at random offsets.
-
-    The noise is stored as its positive and negative parts (two uint8 arrays), so that
-    adding it to an 8-bit image is two saturating OpenCV operations, exactly
-    clip(image + round(n), 0, 255).
-
-    Args:
-        shape: (rows, cols, channels) of the bank; at least the largest region noised.
-        sigma: standard deviation [grey levels].
-        rng: the random stream (the bank and every offset come from it).
-    """
-
-    def __init__(self, shape: tuple[int, int, int], sigma: float, rng: np.random.Generator) -> None:
-        self.sigma = sigma
-        self.rng = rng
-        noise = np.rint(rng.normal(0.0, sigma, shape)) if sigma > 0 else np.zeros(shape)
-        self.pos = np.clip(noise, 0, 255).astype(np.uint8)
-        self.neg = np.clip(-noise, 0, 255).astype(np.uint8)
-
-    def apply(self, region: Image) -> None:
-        """Add fresh noise to ``region`` in place."""
-        if self.sigma <= 0:
-            return
-        rows, cols = region.shape[:2]
-        oy, ox = self.rng.integers(0, (self.pos.shape[0] - rows + 1, self.pos.shape[1] - cols + 1))
-        cv2.add(region, self.pos[oy : oy + rows, ox : ox + cols], dst=region)
-        cv2.subtract(region, self.neg[oy : oy + rows, ox : ox + cols], dst=region)
-
-
-# --------------------------------------------------------------------------- renderer
+__all__ = [
+    "CHECKER_DARK",
+    "CHECKER_LIGHT",
+    "FrameRenderer",
+    "Image",
+    "polygon_centroid",
+    "render_frame",
+    "rocket_plate",
+]
 
 
 def _scaled(colour: Colour, gain: float) -> Colour:
@@ -445,19 +157,31 @@ class FrameRenderer:
 
         bumps = [s for s in level.stones if isinstance(s, Bump)]
         rocks = [s for s in level.stones if isinstance(s, Rock)]
-        scene = _floor(camera, level.arena, bumps, rng)
+        scene = floor_view(camera, level.arena, bumps, rng)
         if level.arena.walls:
-            _draw_walls(scene, camera, level.arena)
+            draw_walls(scene, camera, level.arena)
         self._scene_base = scene
-        self._gain = _lighting(camera, self.spec.lighting_unevenness, rng)
-        self._rock_shapes = [_RockShape(r, rng) for r in rocks]
+        self._gain = lighting(camera, self.spec.lighting_unevenness, rng)
+        if self.spec.vignetting > 0:
+            self._gain *= vignetting_gain(self._h, self._w, self.spec.vignetting)
+        self._rock_shapes = [RockShape(r, rng) for r in rocks]
         self._rock_poses = [Pose(r.x_m, r.y_m, 0.0) for r in rocks]
         self._background = np.zeros((self._h, self._w, 3), np.uint8)
         self._update_background((0, 0, self._w, self._h))
+        self._mean_level = float(self._background.mean())
         margin = 32
-        self._noise = NoiseBank((self._h + margin, self._w + margin, 3), self.spec.noise_sigma, rng)
+        self.webcam = self.spec.webcam_effects
+        self._noise = NoiseBank(
+            (self._h + margin, self._w + margin, 3), 0.0 if self.webcam else self.spec.noise_sigma, rng
+        )
+        self._sensor_noise = SensorNoise(self._h, self._w, rng) if self.webcam else None
+        self.auto_gain = AutoGain(self.spec, float(self._background.mean()))
         self._frame = self._background.copy()
         self._noise.apply(self._frame)
+        self._occluders = self.spec.occluders
+        self._last_capture: SensorFrame | None = None
+        self._occluder_boxes: list[Box] = []
+        self._line_time_s = self.spec.rolling_shutter_s / max(self._h, 1)
         self._prev_box: Box | None = None
         plate = self.spec.plate_bgr
         self._colours: tuple[Colour, Colour, Colour, Colour] = (
@@ -548,12 +272,16 @@ class FrameRenderer:
             return None
         return (x0, y0, x1, y1)
 
-    def project_robot(self, pose: Pose) -> FloatArray | None:
+    def project_robot(
+        self, pose: Pose, rate: tuple[float, float, float] | None = None
+    ) -> FloatArray | None:
         """The robot's outline points in pixels (N, 2), or None when not in view.
 
         The points are ``shape.points`` placed at ``pose`` and projected with
         ``cv2.projectPoints`` (the true model); the robot is not in view when its centre
         lies behind the camera or outside the radius where the distortion model holds.
+        With a rolling shutter and the world ``rate`` (vx [m/s], vy [m/s], r [rad/s]),
+        each point is moved to where the robot was when its row was read.
         """
         (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._rot_rows
         t = self._tvec
@@ -566,8 +294,21 @@ class FrameRenderer:
         c, s = math.cos(pose.theta), math.sin(pose.theta)
         world = self.shape.points @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
         world += (pose.x, pose.y, 0.0)
-        uv = cv2.projectPoints(world, self._rvec, self._tvec, self._k, self._dist)[0]
-        return np.asarray(uv, dtype=np.float64).reshape(-1, 2)
+        uv = np.asarray(
+            cv2.projectPoints(world, self._rvec, self._tvec, self._k, self._dist)[0],
+            dtype=np.float64,
+        ).reshape(-1, 2)
+        if rate is None or self._line_time_s <= 0:
+            return uv
+        # Rolling shutter: a point on row v is read (v - v_ref) line times after the row
+        # the pose belongs to; move it along the rigid-body velocity for that time.
+        v_ref = uv[self.shape.plate_slice.start :, 1].mean()
+        dt = (uv[:, 1] - v_ref) * self._line_time_s
+        vx, vy, wz = rate
+        world[:, 0] += (vx - wz * (world[:, 1] - pose.y)) * dt
+        world[:, 1] += (vy + wz * (world[:, 0] - pose.x)) * dt
+        moved = cv2.projectPoints(world, self._rvec, self._tvec, self._k, self._dist)[0]
+        return np.asarray(moved, dtype=np.float64).reshape(-1, 2)
 
     def _draw_robot(
         self, image: Image, uv: FloatArray, origin: tuple[int, int], gain: float
@@ -614,28 +355,56 @@ class FrameRenderer:
     # ----------------------------------------------------------------- frames
 
     def render(
-        self, robot: Pose | Sequence[Pose] | None, rocks: Sequence[Pose] | None = None
+        self,
+        robot: Pose | Sequence[Pose] | None,
+        rocks: Sequence[Pose] | None = None,
+        *,
+        t: float = 0.0,
+        rates: Sequence[tuple[float, float, float]] | None = None,
     ) -> Image:
+        """Render the next frame and return it whole (see :meth:`capture`)."""
+        return full_frame(self.capture(robot, rocks, t=t, rates=rates))
+
+    def capture(
+        self,
+        robot: Pose | Sequence[Pose] | None,
+        rocks: Sequence[Pose] | None = None,
+        *,
+        t: float = 0.0,
+        rates: Sequence[tuple[float, float, float]] | None = None,
+    ) -> Image | SensorFrame:
         """Render the next frame.
 
         Args:
             robot: the robot's true pose, or several sub-poses over the exposure (motion
                 blur: the frame shows their average), or None for no robot.
             rocks: current rock poses in the level's order (None: unchanged).
+            t: the frame's time, for the occluders' windows [s].
+            rates: world velocities (vx, vy, r) of the sub-poses, for the rolling shutter.
 
         Returns:
-            The frame, (H, W, 3) uint8 BGR. A read-only view of the renderer's buffer,
-            valid until the next call: copy it to keep it.
+            The frame, (H, W, 3) uint8 BGR, valid until the next call (copy it to keep
+            it): a read-only view of the renderer's buffer (ideal camera), or a
+            :class:`SensorFrame` that makes its pixels where they are read (webcam).
         """
         frame = self._frame
         dirty = self._move_rocks(rocks) if rocks is not None else []
         poses: Sequence[Pose] = (
             () if robot is None else (robot,) if isinstance(robot, Pose) else robot
         )
-        uvs = [uv for uv in (self.project_robot(p) for p in poses) if uv is not None]
+        rate_list = list(rates) if rates is not None else [None] * len(poses)
+        uvs = [
+            uv
+            for uv in (self.project_robot(p, q) for p, q in zip(poses, rate_list, strict=True))
+            if uv is not None
+        ]
         box: Box | None = None
         if uvs:
             box = self._clip_box(uvs[0] if len(uvs) == 1 else np.concatenate(uvs), 1 + self._blur_r)
+        occluded = self._occluder_outlines(poses[0] if poses else None, t)
+        occ_boxes = [b for b in (self._clip_box(uv, 2) for uv, _ in occluded) if b is not None]
+        dirty = dirty + self._occluder_boxes + occ_boxes
+        self._occluder_boxes = occ_boxes
         if self.refresh == "full":
             np.copyto(frame, self._background)
             regions: list[Box] = [(0, 0, self._w, self._h)]
@@ -656,12 +425,40 @@ class FrameRenderer:
                 frame[y0:y1, x0:x1] = self._background[y0:y1, x0:x1]
         if box is not None:
             self._draw_robots(frame, box, uvs)
+        for uv, colour in occluded:
+            fill_polygon(frame, uv, colour, (0, 0))
+        self._prev_box = box
+        if self._sensor_noise is not None:
+            gain = self.auto_gain.update(self._mean_level)
+            level = self.spec.brightness * gain
+            offset = self._sensor_noise.offset()
+            self._last_capture = SensorFrame(
+                frame, self.spec, self._sensor_noise, offset, level, gain
+            )
+            return self._last_capture
         for x0, y0, x1, y1 in regions:
             self._noise.apply(frame[y0:y1, x0:x1])
-        self._prev_box = box
         view = frame.view()
         view.flags.writeable = False
         return view
+
+    def _occluder_outlines(
+        self, robot: Pose | None, t: float
+    ) -> list[tuple[FloatArray, tuple[float, float, float]]]:
+        """The active occluders projected to pixels, with their colours."""
+        out = []
+        for spec in self._occluders:
+            if not spec.active(t):
+                continue
+            found = occluder_polygon(spec, robot, self.shape.plate, self.spec.plate_height_m)
+            if found is None:
+                continue
+            world, colour = found
+            world = densify(world, 0.02)
+            if not self.camera.model.visible(world).all():
+                continue
+            out.append((self.camera.model.project(world), colour))
+        return out
 
     def _draw_robots(self, frame: Image, box: Box, uvs: list[FloatArray]) -> None:
         x0, y0, x1, y1 = box
@@ -691,7 +488,9 @@ class FrameRenderer:
             target[:] = blurred[y0 - ey0 : y1 - ey0, x0 - ex0 : x1 - ex0]
 
     def copy_frame(self) -> Image:
-        """A copy of the current frame."""
+        """A copy of the current (delivered) frame."""
+        if self._last_capture is not None:
+            return self._last_capture.full().copy()
         return self._frame.copy()
 
 

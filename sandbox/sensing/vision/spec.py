@@ -9,12 +9,32 @@ OpenCV's camera model.
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from sandbox.sensing.vision.occluders import OccluderSpec
+
 Distortion = tuple[float, float, float, float, float]
+ThinPrism = tuple[float, float, float, float]
+
+NOMINAL_EXPOSURE_S = 0.02
+"""The exposure at which the scene has its nominal brightness (gain 1, light 1) [s]."""
+
+WEBCAM: dict[str, Any] = {
+    "temporal_noise": True,
+    "shot_noise": 0.5,
+    "jpeg_quality": 75,
+    "rolling_shutter_s": 0.03,
+    "auto_exposure": True,
+    "vignetting": 0.25,
+    "optics_blur_sigma_px": 0.7,
+    "lens_thin_prism": (0.002, -0.001, 0.0015, 0.001),
+    "adaptive_threshold": True,
+    "plate_checks": True,
+}
+"""What ``preset = "webcam"`` sets (fields the level gives itself win)."""
 
 
 class CameraSpec(BaseModel):
@@ -22,6 +42,17 @@ class CameraSpec(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
+    preset: Literal["ideal", "webcam"] = Field(
+        "ideal",
+        description=(
+            '"ideal": every webcam effect below off (a clean camera whose lens is exactly '
+            'the calibration model); "webcam": a USB webcam like the paper\'s: temporal '
+            "shot and read noise over the whole frame, JPEG compression, rolling shutter, "
+            "auto gain, vignetting, optics blur and thin-prism lens terms, plus the "
+            "detector's adaptive threshold and plate checks. Fields given in the level "
+            "override the preset."
+        ),
+    )
     width_px: int = Field(640, ge=16, description="Image width [px].")
     height_px: int = Field(480, ge=16, description="Image height [px].")
     focal_px: float = Field(
@@ -83,6 +114,67 @@ class CameraSpec(BaseModel):
             "30 us per frame on the robot's region."
         ),
     )
+    temporal_noise: bool = Field(
+        False,
+        description=(
+            "Fresh sensor noise over the whole frame every frame (false: only the redrawn "
+            "region gets new noise, the rest keeps the noise it was last drawn with)."
+        ),
+    )
+    shot_noise: float = Field(
+        0.0,
+        ge=0,
+        description=(
+            "Shot noise: variance added per grey level of signal [grey levels]; the noise "
+            "variance is (noise_sigma g)^2 + shot_noise g I for gain g and level I."
+        ),
+    )
+    jpeg_quality: int = Field(
+        0, ge=0, le=100, description="MJPEG compression quality [1-100]; 0: uncompressed."
+    )
+    rolling_shutter_s: float = Field(
+        0.0, ge=0, description="Row readout time from the top row to the bottom row [s]."
+    )
+    auto_exposure: bool = Field(
+        False,
+        description=(
+            "Auto gain: the gain follows the scene's brightness towards the nominal level "
+            "(within 1/4-8 x); brightness is light_level x exposure_s / 0.02 s x gain."
+        ),
+    )
+    light_level: float = Field(
+        1.0, gt=0, le=4, description="Illumination of the scene relative to nominal [-]."
+    )
+    vignetting: float = Field(
+        0.0,
+        ge=0,
+        le=0.9,
+        description="Lens fall-off: brightness 1 - vignetting at the image corners [-].",
+    )
+    lens_thin_prism: ThinPrism = Field(
+        (0.0, 0.0, 0.0, 0.0),
+        description=(
+            "Thin-prism terms (s1, s2, s3, s4) of the true lens [-], which the five-term "
+            "calibration model cannot fit."
+        ),
+    )
+    adaptive_threshold: bool = Field(
+        False,
+        description=(
+            "The detector's presence threshold follows the frame's noise and brightness "
+            "(false: a fixed 0.35 x the plate's configured contrast)."
+        ),
+    )
+    plate_checks: bool = Field(
+        False,
+        description=(
+            "Check area, shape, contrast, edge cuts and heading continuity, and reject "
+            "the frame (valid = 0) when one fails."
+        ),
+    )
+    occluders: tuple[OccluderSpec, ...] = Field(
+        (), description="Things drawn over the image for a time window ([[sensor.camera.occluders]])."
+    )
     motion_blur: bool = Field(True, description="Average the robot over the exposure.")
     exposure_s: float = Field(
         0.02, gt=0, description="Exposure time, ending at the frame time [s]."
@@ -130,6 +222,36 @@ class CameraSpec(BaseModel):
             '(the paper); "axis": the plate\'s principal axis, its sign from that point.'
         ),
     )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _preset(cls, data: Any) -> Any:
+        if isinstance(data, dict) and data.get("preset") == "webcam":
+            return {**WEBCAM, **data}
+        return data
+
+    @property
+    def webcam_effects(self) -> bool:
+        """Whether any effect needs the webcam pipeline (else the ideal, faster one)."""
+        return (
+            self.temporal_noise
+            or self.shot_noise > 0
+            or self.jpeg_quality > 0
+            or self.auto_exposure
+            or self.brightness != 1.0
+        )
+
+    @property
+    def brightness(self) -> float:
+        """Scene brightness before gain: light_level x exposure_s / 0.02 s [-]."""
+        return self.light_level * self.exposure_s / NOMINAL_EXPOSURE_S
+
+    @property
+    def true_dist_coeffs(self) -> tuple[float, ...]:
+        """The true lens in OpenCV's 12-term order (k1, k2, p1, p2, k3, 0, 0, 0, s1-s4)."""
+        if not any(self.lens_thin_prism):
+            return tuple(self.distortion)
+        return (*self.distortion, 0.0, 0.0, 0.0, *self.lens_thin_prism)
 
     @model_validator(mode="after")
     def _check(self) -> CameraSpec:
