@@ -21,11 +21,26 @@ class SensorReading(NamedTuple):
         fresh: a new measurement arrived at this control step.
         detected: the last measurement found the robot (False: the estimate is held
             because the robot was not detected).
+        valid: the last measurement passed the sensor's own checks (a plate found but
+            misshapen, cut, or turned by an implausible jump is detected but not valid).
+        quality: the sensor's confidence in the last measurement [0-1].
+        std: standard deviations of the estimate (x [m], y [m], theta [rad]); zeros
+            when the sensor keeps no covariance.
+        innovation: the last measurement minus the prediction (x [m], y [m], theta
+            [rad]) of a filtering sensor at this step; zeros otherwise.
+        nis: the innovation's squared Mahalanobis distance [-] (0: none this step).
+        accepted: a measurement was fused into the estimate at this step.
     """
 
     pose: Pose
     fresh: bool = True
     detected: bool = True
+    valid: bool = True
+    quality: float = 1.0
+    std: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    innovation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    nis: float = 0.0
+    accepted: bool = True
 
 
 class PoseSensor(Protocol):

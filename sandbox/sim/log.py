@@ -36,6 +36,16 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("v", "true sway velocity [m/s]"),
     ("r", "true yaw rate [rad/s]"),
     ("contacts", "physics steps so far with the robot touching a wall or rock"),
+    ("valid", "1 when the last measurement passed the sensor's checks, 0 when it was rejected"),
+    ("quality", "the sensor's confidence in the last measurement [0-1]"),
+    ("sd_x", "standard deviation of the estimate's x (filter) [m]; 0 without a filter"),
+    ("sd_y", "standard deviation of the estimate's y [m]"),
+    ("sd_theta", "standard deviation of the estimate's heading [rad]"),
+    ("innov_x", "innovation x of a measurement fused or gated at this step [m]; 0: none"),
+    ("innov_y", "innovation y [m]"),
+    ("innov_theta", "innovation heading [rad]"),
+    ("nis", "squared Mahalanobis distance of that innovation [-]; 0: none"),
+    ("accepted", "1 when a measurement was fused into the estimate at this step"),
 )
 """Numeric log columns and their meaning; ``driver`` (text) follows them in the CSV."""
 

@@ -230,6 +230,12 @@ class Simulation:
                 state.twist.v,
                 state.twist.r,
                 float(self.backend.contacts),
+                float(reading.valid),
+                reading.quality,
+                *reading.std,
+                *reading.innovation,
+                reading.nis,
+                float(reading.accepted),
             ),
             driver,
         )

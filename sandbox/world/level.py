@@ -17,7 +17,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from sandbox.sensing.vision.spec import CameraSpec
+from sandbox.sensing.vision.spec import CameraSpec, EkfSpec
 from sandbox.world.errors import LevelError
 from sandbox.world.robot import RobotSpec
 
@@ -175,6 +175,17 @@ class Sensor(_Model):
     camera: CameraSpec = Field(
         default_factory=CameraSpec,
         description='The overhead camera (table [sensor.camera]; used when kind = "vision").',
+    )
+    estimator: Literal["none", "ekf"] = Field(
+        "none",
+        description=(
+            '"none": the last camera measurement, held between frames; "ekf": an extended '
+            "Kalman filter predicting with the wheel speeds through the ICR model at the "
+            "control rate and correcting with the delayed camera poses (vision only)."
+        ),
+    )
+    ekf: EkfSpec = Field(
+        default_factory=EkfSpec, description="The filter's model and noise (table [sensor.ekf])."
     )
 
 

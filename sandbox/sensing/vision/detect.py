@@ -175,7 +175,7 @@ class PlateDetector:
             y1 = min(int(v) + self._half + 1, self._height)
             if x0 < x1 and y0 < y1:
                 found = self._search(frame, x0, y0, x1, y1, full=False)
-                if isinstance(found, Detection) and found.valid or found is None:
+                if (isinstance(found, Detection) and found.valid) or found is None:
                     return self._finish(found)
         found = self._search(frame, 0, 0, frame.shape[1], frame.shape[0], full=True)
         return self._finish(found)

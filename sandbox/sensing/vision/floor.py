@@ -50,10 +50,12 @@ class FloorTexture:
         self.image = np.zeros((self.rows, self.cols, 3), np.float32)
 
     def to_texel(self, xy: FloatArray) -> FloatArray:
+        """World (x, y) [m] to texel coordinates."""
         result: FloatArray = (xy - (self.x0, self.y0)) / TEXEL_M
         return result
 
     def fixed(self, xy: FloatArray) -> NDArray[np.int32]:
+        """World (x, y) [m] to texel coordinates in ``cv2.fillPoly``'s fixed point."""
         return np.rint(self.to_texel(xy) * (1 << SHIFT)).astype(np.int32)
 
 

@@ -89,7 +89,9 @@ def occluder_polygon(
         ang = np.linspace(0.0, 2.0 * math.pi, 28, endpoint=False)
         radius = spec.size_m[0] * (1.0 + 0.15 * np.cos(3 * ang))
         ring = np.column_stack([radius * np.cos(ang), radius * np.sin(ang)])
-        return _lift(ring + (robot.x, robot.y), max(spec.height_m, plate_height_m + 0.01)), SKIN_BGR
+        height = max(spec.height_m, plate_height_m + 0.01)
+        lifted = _lift(ring + np.array([robot.x, robot.y]), height)
+        return lifted, SKIN_BGR
     # plate_cover: the plate's front part, x >= x_cut, as a box slightly larger than it.
     x_max, x_min = float(plate[:, 0].max()), float(plate[:, 0].min())
     x_cut = x_max - spec.fraction * (x_max - x_min)

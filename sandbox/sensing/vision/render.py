@@ -172,7 +172,9 @@ class FrameRenderer:
         margin = 32
         self.webcam = self.spec.webcam_effects
         self._noise = NoiseBank(
-            (self._h + margin, self._w + margin, 3), 0.0 if self.webcam else self.spec.noise_sigma, rng
+            (self._h + margin, self._w + margin, 3),
+            0.0 if self.webcam else self.spec.noise_sigma,
+            rng,
         )
         self._sensor_noise = SensorNoise(self._h, self._w, rng) if self.webcam else None
         self.auto_gain = AutoGain(self.spec, float(self._background.mean()))

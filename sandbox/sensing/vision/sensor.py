@@ -8,6 +8,13 @@ releases the measurement ``latency_frames`` frames later (at t_k + latency / fps
 Between releases the estimate is held (``fresh=False``); when the plate is not found the
 last estimate is held and ``detected=False``.
 
+With ``[sensor] estimator = "ekf"`` the estimate is instead a :class:`~sandbox.sensing.
+vision.estimator.PoseEkf`'s: predicted every control step from the wheel speeds, each
+released pose fused at the instant its frame refers to (mid-exposure, at the plate's
+rolling-shutter row), gated by its Mahalanobis distance. A detection that fails the plate
+checks, or whose heading jumps further than the robot can turn since the last accepted
+one, is flagged (``valid=False``) and not used; an estimate without a filter then holds.
+
 Latency compensation is a hook: a :class:`LatencyCompensator` gets each released
 measurement with its capture time and predicts the pose at the current time.
 :class:`ConstantVelocityCompensator` (used when ``CameraSpec.latency_compensation`` is
@@ -20,6 +27,7 @@ from __future__ import annotations
 import functools
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, Protocol
@@ -31,9 +39,16 @@ from sandbox.sensing.pose import SensorReading
 from sandbox.sensing.vision.calibration import Calibration, CalibrationError, calibrate
 from sandbox.sensing.vision.camera import Camera, CameraSpec
 from sandbox.sensing.vision.detect import Detection, HeadingUnwrapper, PlateDetector
+from sandbox.sensing.vision.effects import full_frame
+from sandbox.sensing.vision.estimator import Fusion, PoseEkf, advance_pose
 from sandbox.sensing.vision.render import FrameRenderer, Image
 from sandbox.world.level import Arena, Level
-from sandbox.world.types import Pose, Twist
+from sandbox.world.types import Pose, wrap_angle
+
+__all__ = ["ConstantVelocityCompensator", "FrameRecord", "VisionSensor", "advance_pose"]
+
+HEADING_MARGIN_RAD = 0.5
+"""Heading change allowed between accepted measurements beyond the robot's top yaw rate."""
 
 _EPS_S = 1e-9
 _BLUR_STEP_PX = 0.5
@@ -91,31 +106,39 @@ class ConstantVelocityCompensator:
         return Pose(held.x + vx * dt, held.y + vy * dt, held.theta + vr * dt)
 
 
-def advance_pose(pose: Pose, twist: Twist, dt: float) -> Pose:
-    """The pose after ``dt`` [s] (negative: before) at a constant body twist (exact arc)."""
-    theta1 = pose.theta + twist.r * dt
-    if abs(twist.r * dt) < 1e-9:
-        c, s = math.cos(pose.theta), math.sin(pose.theta)
-        return Pose(
-            pose.x + (twist.u * c - twist.v * s) * dt,
-            pose.y + (twist.u * s + twist.v * c) * dt,
-            theta1,
-        )
-    s0, c0 = math.sin(pose.theta), math.cos(pose.theta)
-    s1, c1 = math.sin(theta1), math.cos(theta1)
-    r = twist.r
-    return Pose(
-        pose.x + (twist.u * (s1 - s0) + twist.v * (c1 - c0)) / r,
-        pose.y + (-twist.u * (c1 - c0) + twist.v * (s1 - s0)) / r,
-        theta1,
-    )
-
-
 @dataclass(frozen=True, slots=True)
 class _Pending:
     release_s: float
     capture_s: float
+    effective_s: float
     detection: Detection | None
+    truth: Pose
+    image: Image | None
+
+
+@dataclass(frozen=True, slots=True)
+class FrameRecord:
+    """One frame as the sensor saw it, at its release (for ``skidsteer frames``).
+
+    Attributes:
+        index: frame number k (captured at k / fps).
+        capture_s: capture time, k / fps [s].
+        delivery_s: when its measurement reached the controller [s].
+        truth: the true pose at the capture time.
+        estimate: the estimate right after the measurement was used.
+        detected: the plate was found.
+        valid: the measurement passed the checks (and the gate, with a filter).
+        image: the frame (H, W, 3) BGR, exactly as the detector read it.
+    """
+
+    index: int
+    capture_s: float
+    delivery_s: float
+    truth: Pose
+    estimate: Pose
+    detected: bool
+    valid: bool
+    image: Image
 
 
 @functools.lru_cache(maxsize=8)
@@ -182,6 +205,18 @@ class VisionSensor:
         self._scale_px_per_m = camera.focal_px / max(camera.height_m - camera.plate_height_m, 1e-6)
         self._plate_radius_m = self.renderer.shape.radius_m
         self._unwrap = HeadingUnwrapper()
+        self.ekf = (
+            PoseEkf(level.robot, level.sensor.ekf) if level.sensor.estimator == "ekf" else None
+        )
+        robot = level.robot
+        self._max_yaw_radps = (
+            2.0 * robot.max_wheel_speed_radps * robot.wheel_radius_m / robot.track_gauge_m
+        )
+        self._last_accepted_s: float | None = None
+        self._valid = True
+        self._quality = 1.0
+        self.frame_listener: Callable[[FrameRecord], None] | None = None
+        """Called with every frame at its release (it costs a full frame each)."""
         self._history: deque[RobotState] = deque(maxlen=16)
         self._pending: deque[_Pending] = deque()
         self._frame_index: int | None = None
@@ -202,6 +237,11 @@ class VisionSensor:
         """Start a run with the robot at ``pose`` (the estimate until the first measurement)."""
         self._estimate = pose
         self._detected = True
+        self._valid = True
+        self._quality = 1.0
+        self._last_accepted_s = None
+        self._ekf_started = False
+        self.renderer.auto_gain.reset()
         self._unwrap.reset(pose.theta)
         self._history.clear()
         self._pending.clear()
@@ -228,31 +268,99 @@ class VisionSensor:
         """The estimate available to the controller at ``state.t``."""
         t = state.t
         self._history.append(state)
+        ekf = self.ekf
+        if ekf is not None:
+            if not self._ekf_started:
+                ekf.reset(t, self._estimate, state.wheels)
+                self._ekf_started = True
+            else:
+                ekf.predict(t, state.wheels)
         fps = self.spec.fps
         if self._frame_index is None:
             self._frame_index = math.ceil(t * fps - 1e-6)
         while self._frame_index / fps <= t + _EPS_S:
-            self._capture(self._frame_index / fps, rocks)
+            self._capture(self._frame_index, rocks)
             self._frame_index += 1
         fresh = False
+        fusion: Fusion | None = None
+        accepted = False
         while self._pending and self._pending[0].release_s <= t + _EPS_S:
             item = self._pending.popleft()
             self.last_detection = item.detection
             self.frames_released += 1
-            if item.detection is None:
-                self._detected = False
-                continue
             d = item.detection
-            self._estimate = Pose(d.x_m, d.y_m, self._unwrap.update(d.theta_rad))
-            self._detected = True
-            self.frames_detected += 1
-            fresh = True
+            used = False
+            if d is None:
+                self._detected = False
+                self._valid = False
+                self._quality = 0.0
+            else:
+                self._detected = True
+                self.frames_detected += 1
+                self._quality = d.quality
+                self._valid = d.valid and self._plausible(d, item.effective_s)
+                if self._valid and ekf is not None:
+                    fusion = ekf.update(item.effective_s, Pose(d.x_m, d.y_m, d.theta_rad))
+                    used = fusion.accepted
+                elif self._valid:
+                    self._estimate = Pose(d.x_m, d.y_m, self._unwrap.update(d.theta_rad))
+                    used = True
+                    if self.compensator is not None:
+                        self.compensator.update(item.effective_s, self._estimate)
+                if used:
+                    self._last_accepted_s = item.effective_s
+                    fresh = True
+                    accepted = True
+            self._notify(item, used)
+        if ekf is not None:
+            pose = ekf.pose
+            p = ekf.covariance
+            std = (math.sqrt(p[0, 0]), math.sqrt(p[1, 1]), math.sqrt(p[2, 2]))
+            innovation = fusion.innovation if fusion is not None else (0.0, 0.0, 0.0)
+            nis = fusion.nis if fusion is not None else 0.0
+        else:
+            pose = self._estimate
             if self.compensator is not None:
-                self.compensator.update(self._effective_time(item.capture_s), self._estimate)
-        pose = self._estimate
-        if self.compensator is not None:
-            pose = self.compensator.predict(t, pose)
-        return SensorReading(pose, fresh=fresh, detected=self._detected)
+                pose = self.compensator.predict(t, pose)
+            std, innovation, nis = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0
+        return SensorReading(
+            pose,
+            fresh=fresh,
+            detected=self._detected,
+            valid=self._valid,
+            quality=self._quality,
+            std=std,
+            innovation=innovation,
+            nis=nis,
+            accepted=accepted,
+        )
+
+    def _plausible(self, d: Detection, t_meas: float) -> bool:
+        """Whether the heading moved no more than the robot can turn since the last fix."""
+        if self._last_accepted_s is None:
+            reference = self.ekf.pose.theta if self.ekf is not None else self._unwrap.value
+            return abs(wrap_angle(d.theta_rad - reference)) <= 0.5 * math.pi
+        reference = self.ekf.pose.theta if self.ekf is not None else self._unwrap.value
+        elapsed = max(t_meas - self._last_accepted_s, 0.0)
+        bound = self._max_yaw_radps * elapsed + HEADING_MARGIN_RAD
+        return abs(wrap_angle(d.theta_rad - reference)) <= min(bound, math.pi)
+
+    def _notify(self, item: _Pending, used: bool) -> None:
+        if self.frame_listener is None or item.image is None:
+            return
+        estimate = self.ekf.pose if self.ekf is not None else self._estimate
+        self.frame_listener(
+            FrameRecord(
+                round(item.capture_s * self.spec.fps),
+                item.capture_s,
+                item.release_s,
+                item.truth,
+                estimate,
+                item.detection is not None,
+                used,
+                item.image,
+            )
+        )
 
     @property
     def detection_rate(self) -> float | None:
@@ -261,24 +369,51 @@ class VisionSensor:
             return None
         return self.frames_detected / self.frames_released
 
-    def _effective_time(self, capture_s: float) -> float:
-        """The instant a frame's (motion-averaged) pose refers to: mid-exposure."""
-        return capture_s - 0.5 * self.spec.exposure_s if self.spec.motion_blur else capture_s
+    def _row_delay(self, pose: Pose) -> float:
+        """How long before the frame time the plate's row was read (rolling shutter) [s]."""
+        readout = self.spec.rolling_shutter_s
+        if readout <= 0:
+            return 0.0
+        point = np.array([[pose.x, pose.y, self.spec.plate_height_m]])
+        v = float(self.camera.model.project(point)[0, 1])
+        row = min(max(v / max(self.spec.height_px - 1, 1), 0.0), 1.0)
+        return readout * (1.0 - row)
 
-    def _capture(self, t_frame: float, rocks: list[Pose]) -> None:
-        poses = self.exposure_poses(t_frame)
-        frame = self.renderer.render(poses, rocks)
+    def _capture(self, index: int, rocks: list[Pose]) -> None:
+        t_frame = index / self.spec.fps
+        delay = self._row_delay(self.pose_at(t_frame))
+        poses = self.exposure_poses(t_frame - delay)
+        rates = None
+        if self.spec.rolling_shutter_s > 0:
+            tw = self._history[-1].twist
+            rates = []
+            for p in poses:
+                c, s = math.cos(p.theta), math.sin(p.theta)
+                rates.append((tw.u * c - tw.v * s, tw.u * s + tw.v * c, tw.r))
+        frame = self.renderer.capture(poses, rocks, t=t_frame, rates=rates)
         self._has_frame = True
         self.frames_captured += 1
         detection = self.detector.detect(frame)
-        self._pending.append(_Pending(t_frame + self.spec.latency_s, t_frame, detection))
+        blur = 0.5 * self.spec.exposure_s if self.spec.motion_blur else 0.0
+        image = full_frame(frame).copy() if self.frame_listener is not None else None
+        self._pending.append(
+            _Pending(
+                t_frame + self.spec.latency_s,
+                t_frame,
+                t_frame - delay - blur,
+                detection,
+                self.pose_at(t_frame),
+                image,
+            )
+        )
 
     def exposure_poses(self, t_frame: float) -> list[Pose]:
         """The true poses the frame at ``t_frame`` [s] averages over its exposure.
 
         One pose at ``t_frame`` without motion blur; otherwise sub-poses at the
         mid-points of equal slices of [t_frame - exposure, t_frame], about one per half
-        pixel of motion of the plate's rim.
+        pixel of motion of the plate's rim. (With a rolling shutter, ``t_frame`` is when
+        the plate's row ended its exposure.)
         """
         if not self.spec.motion_blur:
             return [self.pose_at(t_frame)]

@@ -150,6 +150,7 @@ class RockShape:
         self.radius_m = rock.radius_m
 
     def world(self, pose: Pose) -> tuple[FloatArray, FloatArray]:
+        """The base and top outlines placed at ``pose``, world (N, 3) [m]."""
         c, s = math.cos(pose.theta), math.sin(pose.theta)
         rot = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
         off = np.array([pose.x, pose.y, 0.0])

@@ -173,7 +173,8 @@ class CameraSpec(BaseModel):
         ),
     )
     occluders: tuple[OccluderSpec, ...] = Field(
-        (), description="Things drawn over the image for a time window ([[sensor.camera.occluders]])."
+        (),
+        description="Things drawn over the image for a time window ([[sensor.camera.occluders]]).",
     )
     motion_blur: bool = Field(True, description="Average the robot over the exposure.")
     exposure_s: float = Field(
@@ -302,3 +303,60 @@ def valid_radius(distortion: Distortion) -> float:
     slope = 1.0 + 3.0 * k1 * r2 + 5.0 * k2 * r2**2 + 7.0 * k3 * r2**3
     bad = np.nonzero(slope <= 0.05)[0]
     return float(r[bad[0]]) if bad.size else float(r[-1])
+
+
+class EkfSpec(BaseModel):
+    """The extended Kalman filter that fuses the wheel speeds with the camera (``[sensor.ekf]``)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    y_icr_left_m: float | None = Field(
+        None, gt=0, description="y_ICRl of the prediction model [m]; unset: identified."
+    )
+    y_icr_right_m: float | None = Field(
+        None, lt=0, description="y_ICRr of the prediction model [m]; unset: identified."
+    )
+    x_icr_v_m: float | None = Field(
+        None, description="x_ICRv of the prediction model [m]; unset: identified."
+    )
+    speed_noise: float = Field(
+        0.03,
+        ge=0,
+        description="Process noise: standard deviation of u, v per unit of |u| [-].",
+    )
+    speed_noise_floor_mps: float = Field(
+        0.001, ge=0, description="Process noise on u and v at rest [m/s]."
+    )
+    yaw_noise: float = Field(
+        0.05, ge=0, description="Process noise: standard deviation of r per unit of |r| [-]."
+    )
+    yaw_noise_floor_radps: float = Field(
+        0.01, ge=0, description="Process noise on r at rest [rad/s]."
+    )
+    bias_walk: float = Field(
+        0.002,
+        ge=0,
+        description="Random walk of the yaw-rate bias state [rad/s per square-root second].",
+    )
+    position_sigma_m: float = Field(
+        0.0015, gt=0, description="Camera measurement noise on x and y [m]."
+    )
+    heading_sigma_rad: float = Field(
+        0.03, gt=0, description="Camera measurement noise on the heading [rad]."
+    )
+    gate: float = Field(
+        11.34,
+        gt=0,
+        description=(
+            "Mahalanobis gate: a measurement whose squared distance d^2 = y^T S^-1 y "
+            "exceeds it is rejected (chi-square, 3 degrees of freedom, 99 %: 11.34)."
+        ),
+    )
+    reinit_after: int = Field(
+        30,
+        ge=1,
+        description=(
+            "Consecutive valid but gated measurements after which the filter restarts "
+            "from the camera (it was lost, e.g. the robot was pushed)."
+        ),
+    )
