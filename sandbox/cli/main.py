@@ -166,8 +166,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     fit.save(out)
     k = fit.camera_matrix
-    print(f"calibrated from {fit.n_views} rendered checkerboard views; "
-          f"reprojection RMS {fit.rms_px:.3f} px")
+    print(f"calibrated from {fit.n_views} rendered checkerboard views "
+          f"({fit.frames_averaged} frames averaged each); reprojection RMS {fit.rms_px:.3f} px, "
+          f"corners in {100 * fit.coverage:.0f} % of the image")
     print(f"  {'':>6} {'model':>10} {'recovered':>10}")
     for name, true, found in (
         ("fx", camera.focal_px, k[0][0]), ("fy", camera.focal_px, k[1][1]),
