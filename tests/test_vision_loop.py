@@ -91,8 +91,11 @@ def test_calibrate_then_reference_the_file_from_a_level(tmp_path: Path,
     assert data["camera_matrix"][0][0] == pytest.approx(480.0, rel=0.01)
     assert data["dist_coeffs"][0] == pytest.approx(-0.25, abs=0.01)
     level_file = tmp_path / "mine.toml"
+    # The ideal camera the 2 cm bound was set for: the file's plumbing is under test here,
+    # not the webcam's effects (those have their own tests).
     level_file.write_text((LEVELS / "paper-circle-vision.toml").read_text().replace(
-        'calibration = "auto"', 'calibration = "cams/cal.json"'))
+        'calibration = "auto"', 'calibration = "cams/cal.json"').replace(
+        'preset = "webcam"', 'preset = "ideal"'))
     level = load_level(level_file)
     assert Path(level.sensor.camera.calibration) == cal
     s = run_level(level, duration_s=12.0, plots=False).summary
@@ -115,8 +118,12 @@ def test_frames_writes_pngs_and_true_poses(tmp_path: Path) -> None:
     assert len(rows) == 2 * 15 + 1
     image = cv2.imread(str(tmp_path / rows[-1]["file"]))
     assert image.shape == (480, 640, 3)
-    times = [float(r["t"]) for r in rows]
+    times = [float(r["t_capture"]) for r in rows]
     assert all(b > a for a, b in itertools.pairwise(times))
+    # Captured at k / fps and delivered one frame later (the level's camera: latency 1).
+    assert times == [pytest.approx(k / 15) for k in range(len(rows))]
+    assert [float(r["t_delivery"]) for r in rows] == [pytest.approx((k + 1) / 15)
+                                                      for k in range(len(rows))]
     assert float(rows[0]["x"]) == pytest.approx(1.2)
 
 

@@ -182,21 +182,46 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def cmd_frames(args: argparse.Namespace) -> int:
-    """``skidsteer frames``."""
-    from sandbox.sim.runner import run_level
+    """``skidsteer frames``: the camera's frames as the vision sensor saw them."""
+    import numpy as np
+
+    from controllers import make_controller
+    from sandbox.sensing.vision.frames import FrameSink
+    from sandbox.sensing.vision.sensor import VisionSensor
+    from sandbox.sim.runner import controller_parameters
+    from sandbox.sim.simulation import Simulation
     from sandbox.world.level import load_level
 
     path = resolve_level(args.level)
     level = load_level(path, args.set or [])
     out = Path(args.out)
-    result = run_level(level, controller=args.controller,
-                       params=parse_params(args.param or []), backend=args.backend,
-                       seed=args.seed, duration_s=args.duration, plots=False,
-                       progress=not args.quiet, level_file=str(path), frames_dir=out)
-    frames = len(list(out.glob("frame_*.png")))
-    print(f"{frames} frames ({level.sensor.camera.width_px} x {level.sensor.camera.height_px} "
-          f"px, {level.sensor.camera.fps:g} fps) and frames.csv -> {out}")
-    return 3 if result.summary.get("error") else 0
+    name = args.controller or level.controller.name
+    ctrl = make_controller(name, controller_parameters(level, name, parse_params(args.param or [])))
+    sim = Simulation(level, backend=args.backend, seed=args.seed, duration_s=args.duration)
+    # The level's own sensor when it is the camera; else a camera watching alongside.
+    watcher = None if isinstance(sim.sensor, VisionSensor) else VisionSensor(
+        level, level.sensor.camera, np.random.default_rng(sim.seed))
+    sensor = sim.sensor if isinstance(sim.sensor, VisionSensor) else watcher
+    assert sensor is not None
+    sink = FrameSink(out)
+    sensor.frame_listener = sink
+    obs = sim.reset()  # again, now that frames are kept: the same run as `skidsteer run`
+    if watcher is not None:
+        watcher.reset(sim.state.pose)
+        watcher.measure(sim.state, sim.backend.rock_poses())
+    ctrl.reset(level.robot, sim.rng.controller)
+    try:
+        while not sim.done:
+            obs = sim.step(ctrl.control(obs))
+            if watcher is not None:
+                watcher.measure(sim.state, sim.backend.rock_poses())
+        sensor.flush()
+    finally:
+        sink.close()
+    cam = level.sensor.camera
+    print(f"{sink.count} frames ({cam.width_px} x {cam.height_px} px, {cam.fps:g} fps) "
+          f"and frames.csv -> {out}")
+    return 0
 
 
 # ------------------------------------------------------------------------------ parser
@@ -293,8 +318,9 @@ def build_parser() -> argparse.ArgumentParser:
         "frames",
         help="write the overhead camera's frames of a run as PNGs with the true poses",
         description="Run a level headless and write every frame of its overhead camera as "
-        "a PNG, with frames.csv giving the true pose at each frame time (for developing "
-        "vision code).",
+        "a PNG, exactly as the vision sensor read it (noise, blur, rolling shutter, "
+        "compression), with frames.csv giving each frame's capture time k / fps, delivery "
+        "time, true pose, the estimate after it, and whether it was detected and valid.",
     )
     add_run_options(frm)
     frm.add_argument("--out", "-o", required=True, metavar="DIR", help="output folder")

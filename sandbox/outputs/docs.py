@@ -15,8 +15,9 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
+from sandbox.sensing.vision.occluders import OccluderSpec
+from sandbox.sensing.vision.spec import CameraSpec, EkfSpec
 from sandbox.world import level as lv
-from sandbox.sensing.vision.spec import CameraSpec
 from sandbox.world.robot import RobotSpec
 
 SECTIONS: tuple[tuple[str, type[BaseModel], str], ...] = (
@@ -33,6 +34,8 @@ SECTIONS: tuple[tuple[str, type[BaseModel], str], ...] = (
     ("[timing]", lv.Timing, ""),
     ("[sensor]", lv.Sensor, ""),
     ("[sensor.camera]", CameraSpec, ""),
+    ("[[sensor.camera.occluders]]", OccluderSpec, ""),
+    ("[sensor.ekf]", EkfSpec, ""),
     ("[controller]", lv.ControllerSection, ""),
     ("[criteria]", lv.Criteria, ""),
     ("[kinematic]", lv.Kinematic, ""),

@@ -205,7 +205,10 @@ class PlateDetector:
     ) -> Detection | bool | None:
         """Detect in frame[y0:y1, x0:x1]; False: retry on the whole frame."""
         roi = frame_pixels(frame, x0, y0, x1, y1)
-        score = cv2.subtract(cv2.extractChannel(roi, self._hi), cv2.extractChannel(roi, self._lo))
+        score: Image = np.asarray(
+            cv2.subtract(cv2.extractChannel(roi, self._hi), cv2.extractChannel(roi, self._lo)),
+            dtype=np.uint8,
+        )
         peak = cv2.minMaxLoc(score)[1]
         if peak < self.presence_threshold(score):
             return None if full else False
@@ -278,8 +281,8 @@ class PlateDetector:
         blob = np.zeros((bh + 2 * g, bw + 2 * g), np.uint8)
         cv2.drawContours(blob, [contour], 0, 255, cv2.FILLED, offset=(-bx + g, -by + g))
         inside = cv2.mean(score, mask=mask)[0] if len(contours) == 1 else peak
-        pixels = float(cv2.countNonZero(blob))
-        result = self._checks.check(blob, (wx0, wy0), (xc, yc, theta), pixels, inside / peak)
+        blob_px = float(cv2.countNonZero(blob))
+        result = self._checks.check(blob, (wx0, wy0), (xc, yc, theta), blob_px, inside / peak)
         reason = "cut by the image edge" if cut else result.reason
         return Detection(
             xc,

@@ -171,10 +171,12 @@ class SensorFrame:
         q = self._spec.jpeg_quality
         if q > 0:
             ok, data = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, q])
-            if ok:
-                out = cv2.imdecode(data, cv2.IMREAD_COLOR)
-        out.flags.writeable = False
-        return out
+            decoded = cv2.imdecode(data, cv2.IMREAD_COLOR) if ok else None
+            if decoded is not None:
+                out = decoded
+        result: Image = np.asarray(out, dtype=np.uint8)
+        result.flags.writeable = False
+        return result
 
 
 def frame_pixels(frame: Image | SensorFrame, x0: int, y0: int, x1: int, y1: int) -> Image:

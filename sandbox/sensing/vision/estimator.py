@@ -124,10 +124,10 @@ class PoseEkf:
         self.spec = spec
         self.wheel_radius_m = robot.wheel_radius_m
         given = (spec.y_icr_left_m, spec.y_icr_right_m, spec.x_icr_v_m)
-        if None in given:
-            found = identified_icrs(robot)
-            given = tuple(g if g is not None else f for g, f in zip(given, found, strict=True))
-        self.y_left, self.y_right, self.x_v = (float(v) for v in given)  # type: ignore[arg-type]
+        found = identified_icrs(robot) if None in given else (0.0, 0.0, 0.0)
+        self.y_left, self.y_right, self.x_v = (
+            float(g) if g is not None else f for g, f in zip(given, found, strict=True)
+        )
         self.r = np.diag(
             [spec.position_sigma_m**2, spec.position_sigma_m**2, spec.heading_sigma_rad**2]
         )

@@ -31,7 +31,7 @@ from sandbox.sensing.vision.camera import CameraModel, FloatArray
 
 MIN_AREA_RATIO = 0.8
 MAX_AREA_RATIO = 1.25
-MIN_IOU = 0.7
+MIN_IOU = 0.6
 MIN_FLIP_MARGIN = 0.04
 MIN_CONTRAST = 0.55
 

@@ -180,6 +180,8 @@ class FrameRenderer:
         self.auto_gain = AutoGain(self.spec, float(self._background.mean()))
         self._frame = self._background.copy()
         self._noise.apply(self._frame)
+        self._offset_seed = int(rng.integers(2**62))
+        self.reset_noise()
         self._occluders = self.spec.occluders
         self._last_capture: SensorFrame | None = None
         self._occluder_boxes: list[Box] = []
@@ -192,6 +194,14 @@ class FrameRenderer:
             CHASSIS_TOP_BGR,
             (float(plate[0]), float(plate[1]), float(plate[2])),
         )
+
+    def reset_noise(self) -> None:
+        """Restart the per-frame noise offsets (a run replays the same noise after a reset)."""
+        stream = np.random.default_rng(self._offset_seed)
+        self._noise.rng = stream
+        if self._sensor_noise is not None:
+            self._sensor_noise.rng = stream
+        self.auto_gain.reset()
 
     # ----------------------------------------------------------------- background
 

@@ -241,7 +241,7 @@ class VisionSensor:
         self._quality = 1.0
         self._last_accepted_s = None
         self._ekf_started = False
-        self.renderer.auto_gain.reset()
+        self.renderer.reset_noise()
         self._unwrap.reset(pose.theta)
         self._history.clear()
         self._pending.clear()
@@ -345,10 +345,21 @@ class VisionSensor:
         bound = self._max_yaw_radps * elapsed + HEADING_MARGIN_RAD
         return abs(wrap_angle(d.theta_rad - reference)) <= min(bound, math.pi)
 
-    def _notify(self, item: _Pending, used: bool) -> None:
+    def flush(self) -> None:
+        """Hand the frames captured but not yet delivered to the listener (end of a run).
+
+        Their estimate is not known (NaN) and they count as valid when their detection was.
+        """
+        while self._pending:
+            item = self._pending.popleft()
+            d = item.detection
+            self._notify(item, d is not None and d.valid, Pose(math.nan, math.nan, math.nan))
+
+    def _notify(self, item: _Pending, used: bool, estimate: Pose | None = None) -> None:
         if self.frame_listener is None or item.image is None:
             return
-        estimate = self.ekf.pose if self.ekf is not None else self._estimate
+        if estimate is None:
+            estimate = self.ekf.pose if self.ekf is not None else self._estimate
         self.frame_listener(
             FrameRecord(
                 round(item.capture_s * self.spec.fps),
