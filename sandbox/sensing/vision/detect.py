@@ -7,7 +7,7 @@ The pipeline:
    neutral robot; the threshold is half the brightest score found, so it follows the
    lighting. The plate is present when the peak score clears a presence threshold:
    0.35 x the configured contrast, or (``adaptive_threshold``) the region's median score
-   plus the larger of 8 noise sigmas (from the median absolute deviation) and 8 % of
+   plus the larger of 8 noise sigmas (the 84th percentile less the median) and 8 % of
    the configured contrast, so that a dim or brightly gained frame still detects.
 2. The largest contour (``cv2.findContours``); too small: not detected.
 3. Centroid from ``cv2.moments`` of the filled contour: cx = m10/m00, cy = m01/m00.
@@ -140,6 +140,12 @@ class PlateDetector:
         self.expected_area_px = area_m2 * scale * scale
         self._min_area = 0.3 * self.expected_area_px
         self._half = math.ceil(1.3 * radius_m * scale) + roi_margin_px
+        self._checks = PlateCheck(model, plate, spec.plate_height_m) if spec.plate_checks else None
+        if self._checks is not None:
+            # The window follows the plate's predicted position (constant image velocity):
+            # a smaller margin does, which is less to make and read.
+            self._half = math.ceil(1.3 * radius_m * scale) + max(roi_margin_px // 2, 4)
+        self._prev: tuple[float, float] | None = None
         self._width, self._height = model.width, model.height
         self._last: tuple[float, float] | None = None
         self._pixels = np.zeros((6, 1, 2))
@@ -147,7 +153,6 @@ class PlateDetector:
         self._centre = model.position
         self._contrast = contrast
         self._adaptive = spec.adaptive_threshold
-        self._checks = PlateCheck(model, plate, spec.plate_height_m) if spec.plate_checks else None
 
     def _to_plane(self, pixels: NDArray[np.float64]) -> NDArray[np.float64]:
         """Pixels (N, 1, 2) to world (x, y) (N, 2) [m] on the plate's plane."""
@@ -164,11 +169,14 @@ class PlateDetector:
     def reset(self) -> None:
         """Forget the last position (the next search covers the whole frame)."""
         self._last = None
+        self._prev = None
 
     def detect(self, frame: Image | SensorFrame) -> Detection | None:
         """Find the plate in ``frame`` (H, W, 3) BGR; None when it is not seen."""
         if self._last is not None:
             u, v = self._last
+            if self._checks is not None and self._prev is not None:
+                u, v = 2.0 * u - self._prev[0], 2.0 * v - self._prev[1]
             x0 = max(int(u) - self._half, 0)
             y0 = max(int(v) - self._half, 0)
             x1 = min(int(u) + self._half + 1, self._width)
@@ -182,9 +190,11 @@ class PlateDetector:
 
     def _finish(self, found: Detection | bool | None) -> Detection | None:
         if isinstance(found, Detection):
+            self._prev = self._last if found.valid else None
             self._last = (found.u_px, found.v_px)
             return found
         self._last = None
+        self._prev = None
         return None
 
     def presence_threshold(self, score: NDArray[np.uint8]) -> float:
@@ -194,11 +204,9 @@ class PlateDetector:
         sample = score if score.size <= 40000 else score[::4, ::4]
         hist = cv2.calcHist([np.ascontiguousarray(sample)], [0], None, [256], [0, 256]).ravel()
         cdf = np.cumsum(hist)
-        median = float(np.searchsorted(cdf, 0.5 * cdf[-1]))
-        dev = np.abs(np.arange(256) - median)
-        order = np.argsort(dev, kind="stable")
-        mad = float(dev[order][np.searchsorted(np.cumsum(hist[order]), 0.5 * cdf[-1])])
-        return median + max(8.0 * 1.4826 * max(mad, 0.5), 0.08 * self._contrast)
+        median, p84 = np.searchsorted(cdf, (0.5 * cdf[-1], 0.84 * cdf[-1]))
+        sigma = max(float(p84 - median), 0.5)  # the plate is a few % of the pixels at most
+        return float(median) + max(8.0 * sigma, 0.08 * self._contrast)
 
     def _search(
         self, frame: Image | SensorFrame, x0: int, y0: int, x1: int, y1: int, full: bool

@@ -64,14 +64,19 @@ class PlateCheck:
 
     def __init__(self, model: CameraModel, plate: FloatArray, plate_height_m: float) -> None:
         self.model = model
-        self.plate = np.column_stack([plate, np.full(len(plate), plate_height_m)])
+        # The outline and, last, its centre (the body origin).
+        self.plate = np.column_stack(
+            [np.vstack([plate, [0.0, 0.0]]), np.full(len(plate) + 1, plate_height_m)]
+        )
+        self._args = (model.rvec, model.translation, model.camera_matrix, model.dist_coeffs)
 
     def template(self, x: float, y: float, theta: float) -> FloatArray:
-        """The plate at (x, y, theta) projected to pixels (N, 2)."""
+        """The plate at (x, y, theta) projected to pixels (N + 1, 2), its centre last."""
         c, s = math.cos(theta), math.sin(theta)
         world = self.plate @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
         world += (x, y, 0.0)
-        return self.model.project(world)
+        uv = cv2.projectPoints(world, *self._args)[0]
+        return np.asarray(uv, dtype=np.float64).reshape(-1, 2)
 
     def _iou(self, mask: NDArray[np.uint8], origin: tuple[int, int], uv: FloatArray) -> float:
         shift = 3
@@ -100,13 +105,13 @@ class PlateCheck:
             contrast: mean score inside the blob over its peak [-].
         """
         x, y, theta = pose
-        uv = self.template(x, y, theta)
+        projected = self.template(x, y, theta)
+        uv, centre = projected[:-1], projected[-1]
         area = abs(float(cv2.contourArea(uv.astype(np.float32))))
         ratio = blob_area_px / area if area > 0 else 0.0
         iou = self._iou(mask, origin, uv)
         # The template turned by pi: locally the projection is affine, so the turned
         # outline is the outline reflected through the centre's image.
-        centre = self.model.project(np.array([[x, y, float(self.plate[0, 2])]]))[0]
         iou_flip = self._iou(mask, origin, 2.0 * centre - uv)
         if iou_flip > iou:
             theta, iou, iou_flip = theta + math.pi, iou_flip, iou
