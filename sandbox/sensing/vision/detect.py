@@ -233,7 +233,17 @@ class PlateDetector:
             return None if full else False
         bx, by, bw, bh = cv2.boundingRect(contour)
         cut = bx == 0 or by == 0 or bx + bw >= x1 - x0 or by + bh >= y1 - y0
-        if cut and (not full or self._checks is None):
+        if self._checks is not None:
+            # Within 2 px of the image's edge: the plate's thin nose may be past it.
+            m = 2
+            ax0, ay0 = bx + x0, by + y0
+            at_image_edge = (
+                ax0 <= m or ay0 <= m or ax0 + bw >= self._width - m or ay0 + bh >= self._height - m
+            )
+            if cut and not full and not at_image_edge:
+                return False
+            cut = at_image_edge
+        elif cut:
             # Cut by the region's edge: search the whole frame; cut by the image's edge,
             # the plate is partly out of view and its centroid would be wrong.
             return None if full else False
