@@ -235,10 +235,9 @@ class PlateDetector:
         cut = bx == 0 or by == 0 or bx + bw >= x1 - x0 or by + bh >= y1 - y0
         if self._checks is not None:
             # Within 2 px of the image's edge: the plate's thin nose may be past it.
-            m = 2
-            ax0, ay0 = bx + x0, by + y0
+            ax0, ay0, e = bx + x0, by + y0, 2
             at_image_edge = (
-                ax0 <= m or ay0 <= m or ax0 + bw >= self._width - m or ay0 + bh >= self._height - m
+                ax0 <= e or ay0 <= e or ax0 + bw >= self._width - e or ay0 + bh >= self._height - e
             )
             if cut and not full and not at_image_edge:
                 return False
