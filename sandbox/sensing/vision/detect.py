@@ -8,7 +8,8 @@ The pipeline:
    lighting. The plate is present when the peak score clears a presence threshold:
    0.35 x the configured contrast, or (``adaptive_threshold``) the region's median score
    plus the larger of 8 noise sigmas (the 84th percentile less the median) and 8 % of
-   the configured contrast, so that a dim or brightly gained frame still detects.
+   the configured contrast, but never above the fixed threshold, so that a dim frame
+   still detects and a very noisy one is left to the plate checks.
 2. The largest contour (``cv2.findContours``); too small: not detected.
 3. Centroid from ``cv2.moments`` of the filled contour: cx = m10/m00, cy = m01/m00.
 4. Heading from the contour point farthest from the centroid (the nose). With
@@ -206,7 +207,8 @@ class PlateDetector:
         cdf = np.cumsum(hist)
         median, p84 = np.searchsorted(cdf, (0.5 * cdf[-1], 0.84 * cdf[-1]))
         sigma = max(float(p84 - median), 0.5)  # the plate is a few % of the pixels at most
-        return float(median) + max(8.0 * sigma, 0.08 * self._contrast)
+        adaptive = float(median) + max(8.0 * sigma, 0.08 * self._contrast)
+        return min(adaptive, self._min_score)  # never stricter than the fixed threshold
 
     def _search(
         self, frame: Image | SensorFrame, x0: int, y0: int, x1: int, y1: int, full: bool
