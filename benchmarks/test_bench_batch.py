@@ -1,6 +1,6 @@
 """Batch physics throughput: robot-steps per second for 64 robots in one pymunk space.
 
-Goal (issue 6): at least 250,000 robot-steps/s for 64 robots on one core, with every
+Goal: at least 250,000 robot-steps/s for 64 robots on one core, with every
 robot's trajectory within 1e-9 m of a single-robot ``PhysicsBackend`` run with the same
 commands. The robots run a randomised level (start pose, friction, stone positions from
 the seed) under open-loop wheel commands that curve around the arena's middle.

@@ -1,6 +1,6 @@
 """Sweep scaling: wall time of one sweep with one worker and with two.
 
-Goal (issue 6): at least 1.8x faster with two workers than with one on a two-core
+Goal: at least 1.8x faster with two workers than with one on a two-core
 machine. One worker runs in the calling process; two workers are spawn-started
 processes, so the ratio includes their start-up (about 0.7 s each, in parallel: importing
 numpy, scipy, pymunk and pydantic). The sweep is sized so that the runs dominate.

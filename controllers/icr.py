@@ -6,7 +6,7 @@ belt-speed difference turns it chi times slower than eq. (19) expects (chi = eff
 real gauge, about 1.26 for the RP6 model), and the body point that has no sideways
 velocity sits at x = x_ICRv, not necessarily at the pose point (Martínez et al. 2005).
 
-This controller keeps the first strategy's exact law (ERRATA section 2, :class:`Smc1`)
+This controller keeps the first strategy's exact law (docs/paper.md, first strategy, :class:`Smc1`)
 and changes what it is applied to and how its output reaches the wheels:
 
 1. **The unicycle point.** With v = -x_ICRv r, the body point P at x = x_ICRv moves with
@@ -16,9 +16,9 @@ and changes what it is applied to and how its output reaches the wheels:
    on straight lines; in turns the robot crabs by the sway angle atan(x_ICRv r / u),
    about a milliradian for the RP6).
 2. **The ICR wheel mapping.** The tracks' ICRs are the points that move with their belts,
-   so V_l = u - y_ICRl r and V_r = u - y_ICRr r (inverse of eq. 4 in the ERRATA's
-   convention), instead of eq. (19)'s u -/+ d r / 2. Both wheels are then scaled by one
-   factor to the saturation, which keeps the curvature.
+   so V_l = u - y_ICRl r and V_r = u - y_ICRr r (inverse of eq. 4 in the frame of
+   docs/paper.md), instead of eq. (19)'s u -/+ d r / 2. Both wheels are then scaled by
+   one factor to the saturation, which keeps the curvature.
 3. **Integral action on the along-track error.** Belts slip a little to overcome rolling
    resistance, so the robot runs slightly slower than its belts; a proportional law
    answers with a steady e1 (0.4 mm for the RP6). The surge gets -ki1 * integral of e1

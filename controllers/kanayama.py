@@ -1,8 +1,7 @@
 """Kanayama's tracking law: the classic Lyapunov-based unicycle baseline.
 
 Source: Y. Kanayama, Y. Kimura, F. Miyazaki, T. Noguchi, "A stable tracking control
-method for an autonomous mobile robot", ICRA 1990 (``shared/REFERENCES.md``, baseline
-controllers).
+method for an autonomous mobile robot", ICRA 1990.
 
 Errors in the robot frame, reference minus robot (the opposite sign of the paper's e of
 eq. 6, so (x_e, y_e, theta_e) = -(e1, e2, e3))::

@@ -19,7 +19,7 @@ CONTROLLERS.add(
 CONTROLLERS.add(
     "smc1",
     "controllers.smc1:Smc1",
-    "first-strategy sliding mode (unicycle), exact law of ERRATA 2 with gain k0",
+    "first-strategy sliding mode (unicycle), the exact law (docs/paper.md) with gain k0",
 )
 CONTROLLERS.add(
     "smc1-paper",

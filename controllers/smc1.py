@@ -2,13 +2,13 @@
 
 Source: M. Alhelou, A. Dib, C. Albitar, "Trajectory Tracking for Skid-Steering Mobile
 Robots using Sliding-Mode Control", ASCC 2015, section III-A, with the corrections of
-``shared/paper/ERRATA.md`` section 2.
+docs/paper.md (first strategy).
 
-Errors (eq. 6), e = R(theta)(eta - eta_d), obey for the unicycle (ERRATA section 1)::
+Errors (eq. 6), e = R(theta)(eta - eta_d), obey for the unicycle (docs/paper.md, tracking error)::
 
     de1 = u - u_d cos e3 + r e2,   de2 = u_d sin e3 - r e1,   de3 = r - r_d
 
-Surfaces (eq. 7, with the gain k0 of the ERRATA design note; k0 = 1 is the paper)::
+Surfaces (eq. 7, with the gain k0 of the design note in docs/paper.md; k0 = 1 is the paper)::
 
     s1 = e1,   s2 = e3 + atan(k0 u_d e2)
 
@@ -24,7 +24,7 @@ sides. Solving for r, then s1 for u::
     r = [D (r_d + w2) - k0 (e2 du_d + u_d^2 sin e3)] / (D - k0 u_d e1)
     u = u_d cos e3 - r e2 + w1
 
-(ERRATA section 2 with k0 = 1.) :class:`Smc1` implements this law; :class:`Smc1Paper`
+(docs/paper.md, first strategy with k0 = 1.) :class:`Smc1` implements this law; :class:`Smc1Paper`
 implements eq. (12) exactly as printed, whose yaw-rate law has 1 - (u_d e2)^2 where
 1 + (u_d e2)^2 belongs and drops the -k0 u_d e1 r / D term, so it meets the reaching law
 only where e1 = 0 and also e2 = 0 or sin e3 = 0; elsewhere ds2 - w2 =
@@ -144,7 +144,7 @@ class Smc1Gains(base.Params):
 
 
 class Smc1:
-    """First strategy with the exact control law (ERRATA section 2), k0 and a boundary layer.
+    """First strategy with the exact control law (docs/paper.md), k0 and a boundary layer.
 
     Default gains, for the RP6 (top speed 0.25 m/s, reference speeds about 0.1 m/s, about
     5 rad/s of yaw rate at standstill):
@@ -189,7 +189,7 @@ class Smc1:
         return err.e1, err.e3 + math.atan(self.params.k0 * u_d * err.e2)
 
     def control(self, obs: Observation) -> TwistCommand:
-        """Apply the exact law (ERRATA section 2, k0-generalised): r first, then u."""
+        """Apply the exact law (docs/paper.md, first strategy, k0-generalised): r first, then u."""
         u, r = self.law(tracking_error(obs, self.params.wrap_heading), obs.reference)
         return TwistCommand(u, 0.0, r, self.params.mapping)
 
@@ -212,7 +212,7 @@ class Smc1:
 class Smc1Paper:
     """First strategy with eq. (12) exactly as printed, for reproduction.
 
-    Printed eq. (12) (ERRATA section 2 lists what is wrong with it)::
+    Printed eq. (12) (docs/paper.md, first strategy lists what is wrong with it)::
 
         u = -r e2 + u_d cos e3 - k1 s1 - q1 sat(s1)
         r = r_d - e2 du_d / (1 + (u_d e2)^2) - u_d^2 sin e3 / (1 - (u_d e2)^2)

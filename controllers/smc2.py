@@ -1,7 +1,7 @@
 """Second-strategy sliding-mode controller: the robot with sway (eq. 3, 13-16).
 
 Source: M. Alhelou, A. Dib, C. Albitar, "Trajectory Tracking for Skid-Steering Mobile
-Robots using Sliding-Mode Control", ASCC 2015, section III-B; ``shared/paper/ERRATA.md``
+Robots using Sliding-Mode Control", ASCC 2015, section III-B; docs/paper.md
 section 3 (correct as printed, with a caveat).
 
 u_d, v_d, r_d are the reference's velocities in the reference's *own* body frame
@@ -21,8 +21,8 @@ With s = e (eq. 13) and the reaching law ds_i = w_i := -k_i s_i - q_i sat(s_i / 
     v = r e1 - u_d sin e3 + v_d cos e3 + w2
     u = -r e2 + v_d sin e3 + u_d cos e3 + w1
 
-Caveat (ERRATA sections 3 and 5): a skid-steer robot cannot choose its sway, which is
-v = -x_ICRv r by the mechanics; the default mapping is the paper's eq. (18),
+Caveat (docs/paper.md, second strategy and wheel mapping): a skid-steer robot cannot
+choose its sway, which is v = -x_ICRv r by the mechanics; the default mapping is the paper's eq. (18),
 U = sqrt(u^2 + v^2), which turns the commanded sway into forward speed.
 """
 

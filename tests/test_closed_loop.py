@@ -1,9 +1,9 @@
-"""Closed-loop behaviour of the controllers on the simulator (issue 3, section 6).
+"""Closed-loop behaviour of the controllers on the simulator.
 
 - The sliding variables of ``smc1``, numerically differentiated along a kinematic run,
   follow the reaching law -k s - q sat(s / phi); ``smc1-paper`` leaves the residual that
-  ERRATA section 2 predicts; ``smc2``'s heading surface follows its law while the printed
-  mapping (eq. 18) breaks the surge surface by exactly U - u.
+  docs/paper.md (first strategy) derives; ``smc2``'s heading surface follows its law while
+  the printed mapping (eq. 18) breaks the surge surface by exactly U - u.
 - Convergence from the paper's large initial errors, on both backends.
 - Chattering after settling stays within what the reference itself asks of the wheels.
 - Contract: every registered controller on every shipped level.
@@ -78,7 +78,7 @@ def test_smc1_follows_its_reaching_law_along_a_run() -> None:
 
 
 def test_smc1_paper_leaves_the_residual_the_errata_predicts() -> None:
-    """ERRATA 2: ds2 - w2 = k0 u_d^2 sin e3 (1/D - 1/(1 - a^2)) - k0 u_d e1 r / D."""
+    """Printed eq. (12): ds2 - w2 = k0 u_d^2 sin e3 (1/D - 1/(1 - a^2)) - k0 u_d e1 r / D."""
     level = load_level(LEVELS / "paper-circle-large-error.toml", IDEAL)
     result = run_level(level, controller="smc1-paper", backend="kinematic", plots=False)
     c, ref = result.sim.log.columns(), reference_columns(result)

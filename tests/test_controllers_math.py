@@ -150,7 +150,7 @@ def error_of(pose: Pose, ref: ReferenceSample, wrap: bool = True) -> TrackingErr
 def smc1_sdot(
     err: TrackingError, ref: ReferenceSample, u: float, r: float, k0: float
 ) -> tuple[float, float]:
-    """(ds1, ds2) from the unicycle error dynamics (ERRATA section 1) and eq. (7) with k0."""
+    """(ds1, ds2) from the unicycle error dynamics (docs/paper.md) and eq. (7) with k0."""
     e1, e2, e3 = err.e1, err.e2, err.e3
     de1 = u - ref.u_d * math.cos(e3) + r * e2
     de2 = ref.u_d * math.sin(e3) - r * e1
@@ -265,7 +265,7 @@ def test_smc1_reaching_law_by_finite_differences(
 
 
 def test_smc1_k0_generalisation_matches_paper_law_at_k0_1() -> None:
-    """At k0 = 1 the k0-generalised law is ERRATA section 2's law, written out."""
+    """At k0 = 1 the k0-generalised law is docs/paper.md, first strategy's law, written out."""
     ref = reference(PATHS["figure-eight"], 1.7)
     e1, e2, e3 = 0.25, -0.6, 0.9
     p = Smc1.Params(k0=1.0)
@@ -315,7 +315,7 @@ def test_heading_wrap_turns_the_short_way() -> None:
 
 
 def printed_residual(err: TrackingError, ref: ReferenceSample, r: float, k0: float) -> float:
-    """ERRATA section 2's prediction of ds2 - (reaching law) for printed eq. (12).
+    """docs/paper.md, first strategy's prediction of ds2 - (reaching law) for printed eq. (12).
 
     ds2 = w2 + k0 u_d^2 sin e3 (1/D - 1/(1 - a^2)) - k0 u_d e1 r / D, a = k0 u_d e2.
     """
@@ -328,7 +328,7 @@ def printed_residual(err: TrackingError, ref: ReferenceSample, r: float, k0: flo
 
 
 def test_smc1_paper_leaves_the_predicted_residual() -> None:
-    ref = reference(PATHS["fast-circle"], 0.5)  # u_d = 0.9 m/s, as in ERRATA's check
+    ref = reference(PATHS["fast-circle"], 0.5)  # u_d = 0.9 m/s, the regime where |u_d e2| crosses 1
     e = (-0.4, 0.6, 0.8)  # |u_d e2| = 0.54, e1 != 0: both errors of eq. (12) add up
     paper = Smc1Paper()
     p = paper.params
@@ -340,7 +340,7 @@ def test_smc1_paper_leaves_the_predicted_residual() -> None:
     residual = ds2 - w2
     # eq. (12)'s u-law is right: s1 follows the reaching law
     assert ds1 == pytest.approx(reach(s1, p.k1, p.q1, p.phi1), abs=1e-12)
-    # the yaw law is not: an order-one residual, exactly as ERRATA predicts
+    # the yaw law is not: an order-one residual, exactly as docs/paper.md derives
     assert abs(residual) > 0.3 * abs(w2)
     assert abs(residual) > 0.1
     assert residual == pytest.approx(printed_residual(err, ref, cmd.r, 1.0), abs=1e-12)

@@ -80,7 +80,7 @@ def test_lead_cancels_a_first_order_lag_on_a_ramp() -> None:
 
 @pytest.mark.parametrize("path", shipped_level_paths(), ids=lambda p: p.stem)
 def test_beats_both_paper_strategies_on_every_shipped_level(path: Path) -> None:
-    """Issue 3's goal: lower error than strategy 1 (printed and exact) and strategy 2."""
+    """The goal: lower error than strategy 1 (printed and exact) and strategy 2."""
     level = load_level(path)
     figures = {
         name: run_level(level, controller=name, plots=False).summary[

@@ -1,7 +1,8 @@
-"""ICR identification (sandbox.tools.identify) and the physics facts of REFERENCES.md.
+"""ICR identification (sandbox.tools.identify) and the physics facts a skid-steer model must show.
 
-Facts 1-4 of REFERENCES.md, "Facts a correct simulator reproduces", measured on the
-physics backend through the ICR fit of Martínez et al. 2005.
+Measured on the physics backend through the ICR fit of Martínez et al. 2005: track ICRs
+outside the track lines in a turn, the four-contact closed form for chi, chi independent
+of |mu| for isotropic Coulomb friction, and x_ICRv moving with the centre of mass.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ FOUR_POINTS: dict[str, Any] = {"contacts_per_track": 2, "rolling_resistance": 0.
 
 
 def closed_form_chi(level: Level) -> float:
-    """REFERENCES fact 2: chi = 1 + (mu_lat / mu_long) (2a / d)^2, a = L / 4."""
+    """Closed form for four contacts: chi = 1 + (mu_lat / mu_long) (2a / d)^2, a = L / 4."""
     spec = level.robot
     a = spec.track_contact_length_m / 4.0
     return 1.0 + spec.mu_lat / spec.mu_long * (2.0 * a / spec.track_gauge_m) ** 2

@@ -39,13 +39,13 @@ def test_no_lag_arc_matches_closed_form() -> None:
 
 
 def test_left_turn_has_positive_yaw_rate_and_sway_sign() -> None:
-    """ERRATA 4: r = (V_r - V_l)/(y_l - y_r) > 0 for V_r > V_l; v = -x_ICRv r."""
+    """Our frame: r = (V_r - V_l)/(y_l - y_r) > 0 for V_r > V_l, and v = -x_ICRv r."""
     kb = backend({"robot": {"wheel_time_constant_s": 0.0}, "kinematic": {"x_icr_v_m": 0.02}})
     kb.advance(WheelSpeeds(2.0, 6.0), 10)
     twist = kb.state().twist
     assert twist.r > 0
     assert twist.v == pytest.approx(-0.02 * twist.r)
-    assert twist.v < 0  # the rear slides outward of a left turn (REFERENCES fact 4)
+    assert twist.v < 0  # the rear slides outward of a left turn (v = -x_ICRv r, x_ICRv > 0)
 
 
 def test_x_icr_v_drawn_from_seed_within_half_gauge() -> None:

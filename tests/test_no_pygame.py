@@ -1,4 +1,4 @@
-"""The simulation, runner and controllers never import pygame (STYLE section 1)."""
+"""The simulation, runner and controllers never import pygame."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Interactive play (issue 5), headless: key events drive, override, record and replay.
+"""Interactive play, headless: key events drive, override, record and replay.
 
 Frames run on a fixed clock (1/60 s each, no waiting), so every count here is exact and
 no assert depends on wall time.

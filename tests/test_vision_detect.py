@@ -1,6 +1,6 @@
 """Plate detection accuracy over the arena, unwrapping, and frames without the robot.
 
-The accuracy goals (issue 4): after calibration, with noise off, position error <= 2 mm
+The accuracy goals: after calibration, with noise off, position error <= 2 mm
 and heading error <= 1 degree. Run with ``-s`` to see the measured figures.
 """
 

@@ -1,4 +1,4 @@
-"""Vision in the control loop, the camera commands, and recorded video (issue 4)."""
+"""Vision in the control loop, the camera commands, and recorded video."""
 
 from __future__ import annotations
 

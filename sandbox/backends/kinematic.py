@@ -1,7 +1,7 @@
 """The paper's kinematic model (section IV, its MATLAB simulation) as a backend.
 
 Eq. (3) integrated with the body velocities of eq. (4), in the sign convention of
-ERRATA section 4 (body x forward, y left, y_ICRl > 0 > y_ICRr):
+docs/paper.md, kinematic models (body x forward, y left, y_ICRl > 0 > y_ICRr):
 
     r = (V_r - V_l) / (y_ICRl - y_ICRr)
     u = (V_r y_ICRl - V_l y_ICRr) / (y_ICRl - y_ICRr)
@@ -61,7 +61,7 @@ class KinematicBackend:
         self._twist = Twist(0.0, 0.0, 0.0)
 
     def body_twist(self, wheel_left: float, wheel_right: float) -> Twist:
-        """Eq. (4) in the ERRATA's convention: (u, v, r) from wheel speeds [rad/s]."""
+        """Eq. (4) in the convention of docs/paper.md: (u, v, r) from wheel speeds [rad/s]."""
         vl, vr = self._radius * wheel_left, self._radius * wheel_right
         span = self.y_icr_left - self.y_icr_right
         r = (vr - vl) / span

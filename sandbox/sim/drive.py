@@ -19,7 +19,7 @@ def twist_to_wheels(command: TwistCommand, spec: RobotSpec) -> WheelSpeeds:
     U = sqrt(u^2 + v^2) (eq. 18; with ``WheelMapping.SIGNED`` it takes the sign of u),
     W_R = (2U + d r) / (2R), W_L = (2U - d r) / (2R) (eq. 19). When the faster wheel
     exceeds W_max both are scaled by the same factor, which keeps the curvature r / U
-    (ERRATA section 5).
+    (docs/paper.md, wheel mapping).
 
     >>> from sandbox.world.robot import RP6
     >>> w = twist_to_wheels(TwistCommand(0.1, 0.0, 0.0), RP6)
@@ -56,7 +56,7 @@ def lag_factor(dt: float, time_constant: float) -> float:
     a = 1 - exp(-dt / tau), the exact zero-order-hold discretisation; a = 1 when tau = 0.
 
     >>> round(lag_factor(0.002, 0.08), 6)
-    0.024690
+    0.02469
     """
     if time_constant <= 0.0:
         return 1.0

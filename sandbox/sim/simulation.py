@@ -1,6 +1,6 @@
 """The simulation of one level, stepped at the control rate.
 
-Timing is fixed-step and multi-rate (STYLE section 4): the backend integrates at
+Timing is fixed-step and multi-rate: the backend integrates at
 ``timing.physics_hz``; the controller is asked for a command at ``timing.control_hz``
 and its command is held (zero-order hold) over ``timing.substeps`` physics steps.
 

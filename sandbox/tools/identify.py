@@ -2,8 +2,8 @@
 
 Martínez et al. 2005 (IJRR 24(10)) and Mandow et al. 2007 (IROS) describe a skid-steer
 robot by three instantaneous centres of rotation: those of the left and right tracks,
-at y_ICRl > 0 > y_ICRr, and that of the body, at x_ICRv. In the frame of ERRATA section
-4 (body x forward, y left):
+at y_ICRl > 0 > y_ICRr, and that of the body, at x_ICRv. In the frame of docs/paper.md,
+kinematic models (body x forward, y left):
 
     r = (V_r - V_l) / (y_ICRl - y_ICRr)
     u = (V_r y_ICRl - V_l y_ICRr) / (y_ICRl - y_ICRr)
@@ -19,7 +19,7 @@ which gives per manoeuvre i
 
 three decoupled linear least-squares problems (a straight run, r = 0, carries no
 information about them). The effective-gauge factor is chi = (y_ICRl - y_ICRr) / d
-(REFERENCES.md, "ICR kinematics").
+(Martínez et al. 2005, IJRR 24(10); Mandow et al. 2007, IROS).
 """
 
 from __future__ import annotations

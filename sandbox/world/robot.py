@@ -2,8 +2,8 @@
 
 Defaults are the paper's RP6 (section V-A: 18 x 11 x 5.5 cm, 0.5 kg, two rear driving
 wheels each chained to a front wheel). Everything the paper does not state is an
-*assumption*, marked as such in the field's description; REFERENCES.md asks for
-plausible values (the RP6 tops out around 0.25 m/s).
+*assumption*, marked as such in the field's description, chosen to be plausible for
+the RP6 (which tops out around 0.25 m/s).
 
 The pose point is the body's geometric centre (the centre of its footprint, which is
 also what the overhead camera sees). The centre of mass may sit at an offset from it.

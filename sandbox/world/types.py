@@ -1,6 +1,6 @@
 """Frozen value types shared by the simulation, the controllers and the runner.
 
-Frames (ERRATA section 4, the paper's Fig. 1): the world frame has x to the right and
+Frames (docs/paper.md, kinematic models, the paper's Fig. 1): the world frame has x to the right and
 y up (arena metres, origin in the arena's lower-left corner); the body frame has x
 forward and y to the left; headings are counter-clockwise from the world x axis and are
 *unwrapped* (they run over (-inf, inf), as the paper's heading sub-routine does).
@@ -54,7 +54,7 @@ class WheelSpeeds(NamedTuple):
 
 
 class WheelMapping(StrEnum):
-    """How a body twist (u, v, r) becomes wheel speeds (the paper's eq. 18-19, ERRATA 5).
+    """How a body twist (u, v, r) becomes wheel speeds (eq. 18-19; docs/paper.md, wheel mapping).
 
     ``PAPER`` is eq. (18) as printed, U = sqrt(u^2 + v^2): never negative, so it cannot
     drive backwards. ``SIGNED`` is U = sign(u) sqrt(u^2 + v^2), the sign-preserving

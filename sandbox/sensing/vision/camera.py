@@ -64,7 +64,7 @@ class CameraModel:
     """OpenCV's camera model: intrinsics K, distortion and world-to-camera extrinsics.
 
     Attributes:
-        camera_matrix: K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] [px].
+        camera_matrix: ``K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`` [px].
         dist_coeffs: (k1, k2, p1, p2, k3) [-].
         rotation: R, world-to-camera rotation (X_c = R X_w + t).
         translation: t [m].
@@ -166,7 +166,7 @@ class CameraModel:
     def plane_homography(self, z_m: float) -> FloatArray:
         """Homography from undistorted pixels (K applied) to world (x, y) on z = z_m.
 
-        With [u, v, 1] ~ K [r1 r2 (z r3 + t)] [x, y, 1], this is the inverse of that 3 x 3
+        With ``[u, v, 1] ~ K [r1 r2 (z r3 + t)] [x, y, 1]``, this is the inverse of that 3 x 3
         matrix, scaled so that its last entry is 1.
         """
         r = self.rotation

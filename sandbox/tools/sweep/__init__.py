@@ -14,7 +14,7 @@
                          into the arena)
   ``start_theta_deg=S``  start heading gets Gaussian noise of std S [deg]
   ``mu_scale=S``         robot.mu_long and robot.mu_lat are both scaled by one factor
-                         drawn uniformly from [1 - S, 1 + S] [-]
+                         drawn uniformly from ``[1 - S, 1 + S]`` [-]
   ``stone_jitter_m=S``   every stone's x and y get Gaussian noise of std S [m]
                          (clipped into the arena)
   =====================  ===========================================================

@@ -7,7 +7,7 @@ any order and runs stay deterministic.
 
 The reference is a unicycle whose heading is the path tangent, so from the time
 derivatives of (x_d, y_d) (De Luca, Oriolo, Samson 1998; the paper's eq. 10-11, checked
-in ERRATA section 2):
+in docs/paper.md, first strategy):
 
     u_d = sqrt(dx^2 + dy^2)                              eq. (10)
     r_d = (ddy dx - ddx dy) / (dx^2 + dy^2)               eq. (11)
