@@ -22,8 +22,8 @@ With s = e (eq. 13) and the reaching law ds_i = w_i := -k_i s_i - q_i sat(s_i / 
     u = -r e2 + v_d sin e3 + u_d cos e3 + w1
 
 Caveat (docs/paper.md, second strategy and wheel mapping): a skid-steer robot cannot
-choose its sway, which is v = -x_ICRv r by the mechanics; the default mapping is the paper's eq. (18),
-U = sqrt(u^2 + v^2), which turns the commanded sway into forward speed.
+choose its sway, which is v = -x_ICRv r by the mechanics; the default mapping is the
+paper's eq. (18), U = sqrt(u^2 + v^2), which turns the commanded sway into forward speed.
 """
 
 from __future__ import annotations
