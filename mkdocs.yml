@@ -48,6 +48,9 @@ plugins:
             show_signature_annotations: true
             separate_signature: true
             merge_init_into_class: true
+            extensions:
+              - griffe_pydantic:
+                  schema: false
 
 not_in_nav: |
   reproduction/*/comparison.md
