@@ -15,9 +15,10 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
-from sandbox.world import level as lv
 from sandbox.sensing.vision.spec import CameraSpec
+from sandbox.world import level as lv
 from sandbox.world.robot import RobotSpec
+from sandbox.world.terrain import TerrainPatch
 
 SECTIONS: tuple[tuple[str, type[BaseModel], str], ...] = (
     ("(top level)", lv.Level, ""),
@@ -30,6 +31,7 @@ SECTIONS: tuple[tuple[str, type[BaseModel], str], ...] = (
     ("[trajectory] kind = \"spline\"", lv.SplineTrajectory, ""),
     ("[[stones]] kind = \"bump\"", lv.Bump, ""),
     ("[[stones]] kind = \"rock\"", lv.Rock, ""),
+    ("[[terrain]]", TerrainPatch, ""),
     ("[timing]", lv.Timing, ""),
     ("[sensor]", lv.Sensor, ""),
     ("[sensor.camera]", CameraSpec, ""),

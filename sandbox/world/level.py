@@ -20,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from sandbox.sensing.vision.spec import CameraSpec
 from sandbox.world.errors import LevelError
 from sandbox.world.robot import RobotSpec
+from sandbox.world.terrain import TerrainPatch
 
 SCHEMA_VERSION = 1
 
@@ -243,6 +244,10 @@ class Level(_Model):
         description='The reference (table [trajectory], chosen by its "kind").'
     )
     stones: list[StoneSpec] = Field(default_factory=list, description="Bumps and rocks.")
+    terrain: list[TerrainPatch] = Field(
+        default_factory=list,
+        description="Floor patches with their own friction (tables [[terrain]]).",
+    )
     timing: Timing = Field(default_factory=Timing)
     sensor: Sensor = Field(default_factory=Sensor)
     controller: ControllerSection = Field(default_factory=ControllerSection)
@@ -263,6 +268,13 @@ class Level(_Model):
                 raise FieldCheckError(
                     f"stones[{i}]", f"({stone.x_m}, {stone.y_m}) m lies outside the arena"
                 )
+        for i, patch in enumerate(self.terrain):
+            for j, (x, y) in enumerate(patch.points_m):
+                if not (0.0 <= x <= width and 0.0 <= y <= height):
+                    raise FieldCheckError(
+                        _format_loc(("terrain", i, "points_m", j)),
+                        f"corner ({x}, {y}) m lies outside the {width} x {height} m arena",
+                    )
         return self
 
     @property

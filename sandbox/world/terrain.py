@@ -1,0 +1,277 @@
+"""Terrain patches: floor regions whose friction differs from the robot's defaults.
+
+A level's ``[[terrain]]`` tables each give a simple polygon (``points_m``, world frame,
+at least three corners, no crossing edges) and any of ``mu_long``, ``mu_lat`` and
+``rolling_resistance``. A track contact standing on a patch takes that patch's values;
+a value the patch leaves unset is the robot's own (``[robot]``). Where patches overlap,
+the one listed later wins outright: its unset values are the robot's, not those of the
+patch beneath it (a patch is a floor covering laid on top of the others).
+
+The lookup (``TerrainMap.coefficients``) runs once per physics step for every contact
+point, so it is vectorised: a bounding-box prefilter over all patches, then the
+crossing-number test (Shimrat 1962, "Algorithm 112: position of point relative to
+polygon", CACM 5(8); the form of Franklin's ``pnpoly``) for every candidate point against
+every edge at once. A point exactly on an edge belongs to one side by the half-open rule
+of that test (an edge counts when it spans ``[y0, y1)``), which is deterministic but not
+symmetric; contact points on a boundary are a measure-zero event in a run.
+
+With no patches the lookup returns cached read-only arrays of the robot's values.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from sandbox.world.robot import RobotSpec
+
+Point = tuple[float, float]
+
+FloatArray = NDArray[np.float64]
+
+
+class TerrainPatch(BaseModel):
+    """A floor patch (a `[[terrain]]` table): a simple polygon with its own friction.
+
+    Unset coefficients are the robot's (``[robot]``); a later patch wins where patches
+    overlap.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    name: str = Field("", description='Label for plots and the legend (e.g. "tile").')
+    points_m: list[Point] = Field(
+        min_length=3,
+        description=(
+            "Corners of a simple polygon in world coordinates [m], in order (either "
+            "direction); at least 3, no crossing or touching edges, inside the arena. "
+            "The last point may repeat the first."
+        ),
+    )
+    mu_long: float | None = Field(
+        None,
+        ge=0,
+        description="Longitudinal friction coefficient on the patch [-]; unset: the robot's.",
+    )
+    mu_lat: float | None = Field(
+        None, ge=0, description="Lateral friction coefficient on the patch [-]; unset: the robot's."
+    )
+    rolling_resistance: float | None = Field(
+        None,
+        ge=0,
+        description="Rolling resistance coefficient f_r on the patch [-]; unset: the robot's.",
+    )
+
+    @field_validator("points_m")
+    @classmethod
+    def _check_simple_polygon(cls, points: list[Point]) -> list[Point]:
+        if len(points) > 3 and points[-1] == points[0]:
+            points = points[:-1]
+        if len(points) < 3:
+            raise ValueError(f"a patch needs at least 3 distinct corners (got {len(points)})")
+        for value in (c for p in points for c in p):
+            if not np.isfinite(value):
+                raise ValueError(f"corner coordinates must be finite (got {value})")
+        problem = polygon_problem(np.asarray(points, dtype=np.float64))
+        if problem:
+            raise ValueError(problem)
+        return points
+
+    def coefficient_tuple(self, robot: RobotSpec) -> tuple[float, float, float]:
+        """(mu_long, mu_lat, rolling_resistance) on this patch, unset ones from ``robot``."""
+        return (
+            robot.mu_long if self.mu_long is None else self.mu_long,
+            robot.mu_lat if self.mu_lat is None else self.mu_lat,
+            robot.rolling_resistance
+            if self.rolling_resistance is None
+            else self.rolling_resistance,
+        )
+
+
+# --------------------------------------------------------------------------- geometry
+
+
+def polygon_area(points: FloatArray) -> float:
+    """Signed area of a polygon by the shoelace formula [m^2] (> 0: counter-clockwise).
+
+    >>> polygon_area(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0]]))
+    1.0
+    """
+    x, y = points[:, 0], points[:, 1]
+    return float(0.5 * (np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def _orient(a: FloatArray, b: FloatArray, c: FloatArray) -> float:
+    return float((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+
+
+def _on_segment(a: FloatArray, b: FloatArray, p: FloatArray) -> bool:
+    return bool(
+        min(a[0], b[0]) <= p[0] <= max(a[0], b[0]) and min(a[1], b[1]) <= p[1] <= max(a[1], b[1])
+    )
+
+
+def segments_touch(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> bool:
+    """Whether the closed segments ab and cd share a point (crossing, touching, overlapping)."""
+    o1, o2, o3, o4 = _orient(a, b, c), _orient(a, b, d), _orient(c, d, a), _orient(c, d, b)
+    if ((o1 > 0 and o2 < 0) or (o1 < 0 and o2 > 0)) and (
+        (o3 > 0 and o4 < 0) or (o3 < 0 and o4 > 0)
+    ):
+        return True
+    return (
+        (o1 == 0 and _on_segment(a, b, c))
+        or (o2 == 0 and _on_segment(a, b, d))
+        or (o3 == 0 and _on_segment(c, d, a))
+        or (o4 == 0 and _on_segment(c, d, b))
+    )
+
+
+def polygon_problem(points: FloatArray) -> str:
+    """Why ``points`` (n x 2, n >= 3, open) is not a simple polygon, or '' if it is one.
+
+    Simple: no repeated corner, no two edges sharing a point other than the common corner
+    of neighbours, and neighbours not folding back along each other (which also rules out
+    a polygon of zero area). The check is O(n^2) and runs once, when the level is read.
+    """
+    n = len(points)
+    for i in range(n):
+        for j in range(i + 1, n):
+            if points[i, 0] == points[j, 0] and points[i, 1] == points[j, 1]:
+                return f"corners {i} and {j} are the same point {tuple(points[i].tolist())}"
+    for i in range(n):
+        a, b = points[i], points[(i + 1) % n]
+        for j in range(i + 1, n):
+            c, d = points[j], points[(j + 1) % n]
+            neighbours = j == i + 1 or (i == 0 and j == n - 1)
+            if neighbours:
+                # They share one corner; they must not run back along each other.
+                shared, p, q = (b, a, d) if j == i + 1 else (a, b, c)
+                if _orient(p, shared, q) == 0.0 and np.dot(p - shared, q - shared) > 0.0:
+                    return f"edges {i} and {j} fold back along each other (a spike of zero width)"
+                continue
+            if segments_touch(a, b, c, d):
+                return f"the polygon is not simple: edges {i} and {j} cross or touch"
+    return ""
+
+
+# --------------------------------------------------------------------------- lookup
+
+
+class _LevelLike(Protocol):
+    """What ``TerrainMap.from_level`` reads of a level (``sandbox.world.level.Level``)."""
+
+    @property
+    def robot(self) -> RobotSpec: ...
+
+    @property
+    def terrain(self) -> Sequence[TerrainPatch]: ...
+
+
+class TerrainMap:
+    """Friction coefficients at world points: the patches of a level over the robot's values.
+
+    Args:
+        patches: the level's patches, in file order (a later one wins where they overlap).
+        robot: the robot whose coefficients apply off every patch and fill a patch's unset
+            values.
+    """
+
+    def __init__(self, patches: Sequence[TerrainPatch], robot: RobotSpec) -> None:
+        self.patches: tuple[TerrainPatch, ...] = tuple(patches)
+        self.defaults: tuple[float, float, float] = (
+            robot.mu_long,
+            robot.mu_lat,
+            robot.rolling_resistance,
+        )
+        # Row 0: off every patch; row p + 1: patch p.
+        table = [self.defaults] + [p.coefficient_tuple(robot) for p in self.patches]
+        columns = np.array(table, dtype=np.float64).T  # (3, P + 1)
+        self._columns = tuple(np.ascontiguousarray(c) for c in columns)
+        self._cached: dict[int, tuple[FloatArray, FloatArray, FloatArray]] = {}
+        if not self.patches:
+            return
+        polys = [np.asarray(p.points_m, dtype=np.float64) for p in self.patches]
+        lo = np.array([poly.min(axis=0) for poly in polys])
+        hi = np.array([poly.max(axis=0) for poly in polys])
+        self._box_lo = lo.min(axis=0)  # bounding box of all patches [m]
+        self._box_hi = hi.max(axis=0)
+        start = np.vstack(polys)
+        end = np.vstack([np.roll(poly, -1, axis=0) for poly in polys])
+        self._x0 = start[:, 0]
+        self._y0 = start[:, 1]
+        self._y1 = end[:, 1]
+        dy = end[:, 1] - start[:, 1]
+        # dx/dy per edge; horizontal edges never span a point's y, their slope is unused.
+        safe_dy = np.where(dy != 0.0, dy, 1.0)
+        self._slope = np.where(dy != 0.0, (end[:, 0] - start[:, 0]) / safe_dy, 0.0)
+        counts = [len(poly) for poly in polys]
+        self._edge_starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.intp)
+
+    @classmethod
+    def from_level(cls, level: _LevelLike) -> TerrainMap:
+        """The terrain of ``level``: its ``[[terrain]]`` patches over its robot's values."""
+        return cls(level.terrain, level.robot)
+
+    @property
+    def empty(self) -> bool:
+        """True when there are no patches (every point takes the robot's values)."""
+        return not self.patches
+
+    def patch_index(self, xy: FloatArray) -> NDArray[np.intp]:
+        """The patch each point stands on: its index in ``patches``, or -1 for none.
+
+        Args:
+            xy: world points, shape (n, 2) [m].
+
+        Returns:
+            Shape (n,); where patches overlap, the highest (latest) index.
+        """
+        n = xy.shape[0]
+        index = np.full(n, -1, dtype=np.intp)
+        if not self.patches or n == 0:
+            return index
+        px, py = xy[:, 0], xy[:, 1]
+        near = (
+            (px >= self._box_lo[0])
+            & (px <= self._box_hi[0])
+            & (py >= self._box_lo[1])
+            & (py <= self._box_hi[1])
+        )
+        if not near.any():
+            return index
+        cx, cy = px[near, None], py[near, None]  # (m, 1) against the edges (E,)
+        spans = (self._y0 > cy) != (self._y1 > cy)
+        crosses = spans & (cx < self._x0 + (cy - self._y0) * self._slope)
+        parity = np.add.reduceat(crosses.astype(np.intp), self._edge_starts, axis=1) & 1
+        inside = parity.astype(bool)  # (m, P)
+        last = inside.shape[1] - 1 - np.argmax(inside[:, ::-1], axis=1)
+        index[near] = np.where(inside.any(axis=1), last, -1)
+        return index
+
+    def coefficients(self, xy: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Friction at world points.
+
+        Args:
+            xy: world points, shape (n, 2) [m] (the track contact points).
+
+        Returns:
+            (mu_long [-], mu_lat [-], rolling_resistance [-]), each of shape (n,): the
+            values of the patch each point stands on (unset ones and points on no patch:
+            the robot's). With no patches the arrays are cached and read-only.
+        """
+        n = xy.shape[0]
+        if not self.patches:
+            cached = self._cached.get(n)
+            if cached is None:
+                arrays = tuple(np.full(n, value) for value in self.defaults)
+                for array in arrays:
+                    array.flags.writeable = False
+                cached = self._cached[n] = (arrays[0], arrays[1], arrays[2])
+            return cached
+        row = self.patch_index(xy) + 1
+        mu_long, mu_lat, rolling = self._columns
+        return mu_long[row], mu_lat[row], rolling[row]
