@@ -187,29 +187,31 @@ class TerrainMap:
             robot.mu_lat,
             robot.rolling_resistance,
         )
-        # Row 0: off every patch; row p + 1: patch p.
+        # Column 0: off every patch; column p + 1: patch p.
         table = [self.defaults] + [p.coefficient_tuple(robot) for p in self.patches]
-        columns = np.array(table, dtype=np.float64).T  # (3, P + 1)
-        self._columns = tuple(np.ascontiguousarray(c) for c in columns)
+        self._table = np.ascontiguousarray(np.array(table, dtype=np.float64).T)  # (3, P + 1)
         self._cached: dict[int, tuple[FloatArray, FloatArray, FloatArray]] = {}
         if not self.patches:
             return
         polys = [np.asarray(p.points_m, dtype=np.float64) for p in self.patches]
-        lo = np.array([poly.min(axis=0) for poly in polys])
-        hi = np.array([poly.max(axis=0) for poly in polys])
-        self._box_lo = lo.min(axis=0)  # bounding box of all patches [m]
-        self._box_hi = hi.max(axis=0)
+        self._box_lo = np.min([poly.min(axis=0) for poly in polys], axis=0)  # all patches [m]
+        self._box_hi = np.max([poly.max(axis=0) for poly in polys], axis=0)
         start = np.vstack(polys)
         end = np.vstack([np.roll(poly, -1, axis=0) for poly in polys])
+        # Per edge (E edges in all): the crossing test counts an edge when the point's y
+        # lies in [min(y0, y1), max(y0, y1)) and the point is left of the edge there.
+        self._y_lo = np.minimum(start[:, 1], end[:, 1])
+        self._y_hi = np.maximum(start[:, 1], end[:, 1])
         self._x0 = start[:, 0]
         self._y0 = start[:, 1]
-        self._y1 = end[:, 1]
         dy = end[:, 1] - start[:, 1]
-        # dx/dy per edge; horizontal edges never span a point's y, their slope is unused.
+        # dx/dy; a horizontal edge never spans a point's y, so its slope is never used.
         safe_dy = np.where(dy != 0.0, dy, 1.0)
         self._slope = np.where(dy != 0.0, (end[:, 0] - start[:, 0]) / safe_dy, 0.0)
-        counts = [len(poly) for poly in polys]
-        self._edge_starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.intp)
+        # (E, P): edge e belongs to patch p; crossings @ membership counts per patch.
+        owner = np.repeat(np.arange(len(polys)), [len(poly) for poly in polys])
+        self._membership = (owner[:, None] == np.arange(len(polys))[None, :]).astype(np.float64)
+        self._rank = np.arange(1.0, len(polys) + 1.0)  # the table column of each patch
 
     @classmethod
     def from_level(cls, level: _LevelLike) -> TerrainMap:
@@ -230,27 +232,23 @@ class TerrainMap:
         Returns:
             Shape (n,); where patches overlap, the highest (latest) index.
         """
+        return self._columns_of(xy) - 1
+
+    def _columns_of(self, xy: FloatArray) -> NDArray[np.intp]:
+        """The table column of each point: 0 on no patch, p + 1 on patch p (the latest)."""
         n = xy.shape[0]
-        index = np.full(n, -1, dtype=np.intp)
         if not self.patches or n == 0:
-            return index
-        px, py = xy[:, 0], xy[:, 1]
-        near = (
-            (px >= self._box_lo[0])
-            & (px <= self._box_hi[0])
-            & (py >= self._box_lo[1])
-            & (py <= self._box_hi[1])
+            return np.zeros(n, dtype=np.intp)
+        near = (xy >= self._box_lo) & (xy <= self._box_hi)
+        if not near.all(axis=1).any():  # every point is off the patches' bounding box
+            return np.zeros(n, dtype=np.intp)
+        px, py = xy[:, 0:1], xy[:, 1:2]  # (n, 1) against the edges (E,)
+        crosses = (
+            (py >= self._y_lo) & (py < self._y_hi) & (px < self._x0 + (py - self._y0) * self._slope)
         )
-        if not near.any():
-            return index
-        cx, cy = px[near, None], py[near, None]  # (m, 1) against the edges (E,)
-        spans = (self._y0 > cy) != (self._y1 > cy)
-        crosses = spans & (cx < self._x0 + (cy - self._y0) * self._slope)
-        parity = np.add.reduceat(crosses.astype(np.intp), self._edge_starts, axis=1) & 1
-        inside = parity.astype(bool)  # (m, P)
-        last = inside.shape[1] - 1 - np.argmax(inside[:, ::-1], axis=1)
-        index[near] = np.where(inside.any(axis=1), last, -1)
-        return index
+        inside = (crosses @ self._membership) % 2.0  # (n, P): odd crossings: inside
+        columns: NDArray[np.intp] = (inside * self._rank).max(axis=1).astype(np.intp)
+        return columns
 
     def coefficients(self, xy: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Friction at world points.
@@ -272,6 +270,5 @@ class TerrainMap:
                     array.flags.writeable = False
                 cached = self._cached[n] = (arrays[0], arrays[1], arrays[2])
             return cached
-        row = self.patch_index(xy) + 1
-        mu_long, mu_lat, rolling = self._columns
-        return mu_long[row], mu_lat[row], rolling[row]
+        mu_long, mu_lat, rolling = self._table[:, self._columns_of(xy)]
+        return mu_long, mu_lat, rolling
