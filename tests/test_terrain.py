@@ -7,11 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from matplotlib.path import Path as MplPath
+from numpy.typing import NDArray
 
 from sandbox.cli.main import main
-from sandbox.world.level import validate_level
+from sandbox.world.level import Level, validate_level
 from sandbox.world.robot import RobotSpec
-from sandbox.world.terrain import TerrainMap, TerrainPatch, polygon_area
+from sandbox.world.terrain import TerrainMap, TerrainPatch, friction_tint, polygon_area
+from sandbox.world.types import Pose
 from tests.conftest import BASE_LEVEL, merge
 from tests.test_cli import run_cli
 
@@ -147,3 +149,71 @@ def test_bad_patch_from_the_command_line_has_no_traceback(tmp_path: Path) -> Non
         f"skidsteer: error: {path}: terrain[1].points_m: the polygon is not simple: "
         "edges 0 and 2 cross or touch"
     ]
+
+
+# --------------------------------------------------------------------------- drawing
+
+ICE = {"name": "ice", "points_m": [[1.6, 1.0], [2.2, 1.0], [2.2, 1.6], [1.6, 1.6]],
+       "mu_long": 0.1, "mu_lat": 0.1}
+
+
+def test_tints_run_from_blue_ice_to_brown_carpet_and_stay_pale() -> None:
+    ice, tile, carpet = friction_tint(0.1), friction_tint(0.5), friction_tint(0.9)
+    assert ice[2] > ice[0]  # ice is bluer than red
+    assert carpet[0] > carpet[2]  # carpet is redder than blue
+    assert carpet[0] + carpet[1] + carpet[2] < tile[0] + tile[1] + tile[2]  # and darker
+    for mu in np.linspace(0.0, 2.0, 41):
+        tint = friction_tint(float(mu))
+        assert max(tint) - min(tint) <= 0.22 + 1e-12  # never as saturated as the plate
+
+
+def test_trajectory_plot_draws_and_labels_patches() -> None:
+    import matplotlib.pyplot as plt
+
+    from sandbox.outputs.plots import draw_arena
+
+    level = validate_level(merge(BASE_LEVEL, {"terrain": [ICE, {"points_m": SQUARE.points_m}]}))
+    fig, ax = plt.subplots()
+    try:
+        draw_arena(ax, level)
+        _, labels = ax.get_legend_handles_labels()
+        assert labels[:2] == ["ice: mu 0.1", "terrain[1]: mu 0.8"]  # unset: the robot's 0.8
+        faces = [tuple(p.get_facecolor()[:3]) for p in ax.patches]
+        assert pytest.approx(friction_tint(0.1)) in faces
+    finally:
+        plt.close(fig)
+
+
+def test_camera_floor_shows_the_patch() -> None:
+    from sandbox.sensing.vision.camera import Camera, CameraSpec
+    from sandbox.sensing.vision.render import FrameRenderer
+
+    def pixel_bgr(level: Level) -> NDArray[np.uint8]:
+        camera = Camera(CameraSpec(), level.arena)
+        renderer = FrameRenderer(level, camera, np.random.default_rng(0))
+        u, v = camera.project(np.array([[1.9, 1.3, 0.0]]))[0]
+        patch = renderer.background[round(v) - 2 : round(v) + 3, round(u) - 2 : round(u) + 3]
+        return patch.reshape(-1, 3).mean(axis=0)
+
+    base = merge(BASE_LEVEL, {"start": {"x_m": 0.5, "y_m": 2.2}})
+    bare = pixel_bgr(validate_level(base))
+    iced = pixel_bgr(validate_level(merge(base, {"terrain": [ICE]})))
+    assert bare[2] > bare[0]  # the grey floor leans red
+    assert iced[0] > iced[2] + 15  # the ice is blue (BGR: blue first)
+
+
+def test_play_window_paints_the_patch() -> None:
+    import pygame
+
+    from sandbox.play.draw import SceneFrame, SceneRenderer, Viewport
+
+    level = validate_level(merge(BASE_LEVEL, {"terrain": [ICE]}))
+    surface = pygame.Surface((400, 440))
+    scene = SceneRenderer(level, np.array([[0.5, 0.5], [1.0, 0.5]]))
+    pose = Pose(0.5, 0.5, 0.0)
+    scene.draw(surface, SceneFrame(pose=pose, reference=pose, estimate=None, rocks=[],
+                                   trail=np.zeros((0, 2))))
+    view = Viewport((0, 0, 400, 440), level.arena.width_m, level.arena.height_m)
+    x, y = view.point(1.93, 1.27)  # inside the ice, between grid lines
+    expected = tuple(round(255 * c) for c in friction_tint(0.1))
+    assert tuple(surface.get_at((round(x), round(y))))[:3] == expected

@@ -19,12 +19,24 @@ from matplotlib.patches import Circle, Polygon, Rectangle
 
 from sandbox.sim.simulation import Simulation
 from sandbox.world.level import Bump, Level, Rock
+from sandbox.world.terrain import patch_label, patch_tint
 from sandbox.world.types import Pose
 
 
 def draw_arena(ax: Axes, level: Level, rocks_now: list[Pose] | None = None) -> None:
-    """The arena outline, bumps (hatched) and rocks (grey; their final place dashed)."""
+    """The arena, its terrain patches, bumps and rocks.
+
+    Patches are tinted by friction and labelled for the legend, bumps hatched, rocks grey
+    with their final place dashed.
+    """
     arena = level.arena
+    for i, patch in enumerate(level.terrain):
+        tint = patch_tint(patch, level.robot)
+        edge = tuple(0.7 * c for c in tint)
+        ax.add_patch(
+            Polygon(patch.points_m, closed=True, fc=tint, ec=edge, lw=0.8, zorder=0.5,
+                    label=patch_label(patch, level.robot, i))
+        )
     ax.add_patch(
         Rectangle((0, 0), arena.width_m, arena.height_m, fill=False, lw=2.0, ec="0.2")
     )

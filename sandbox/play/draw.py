@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from sandbox.outputs.plots import robot_outline
 from sandbox.world.level import Bump, Level, Rock
 from sandbox.world.robot import RobotSpec
+from sandbox.world.terrain import patch_tint
 from sandbox.world.types import Pose
 
 Colour = tuple[int, int, int]
@@ -289,6 +290,10 @@ class SceneRenderer:
         floor = pygame.Rect(round(x0), round(y1), round(view.length(arena.width_m)),
                             round(view.length(arena.height_m)))
         surface.fill(FLOOR, floor)
+        for patch in self.level.terrain:  # tinted by friction, under the grid
+            tint = tuple(round(255 * c) for c in patch_tint(patch, self.level.robot))
+            corners = view.points(np.asarray(patch.points_m, dtype=np.float64)).tolist()
+            pygame.draw.polygon(surface, tint, corners)
         for axis_len, other_len, vertical in ((arena.width_m, arena.height_m, True),
                                               (arena.height_m, arena.width_m, False)):
             for i in range(1, int(axis_len / GRID_STEP_M + 1e-9) + 1):

@@ -20,6 +20,7 @@ With no patches the lookup returns cached read-only arrays of the robot's values
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from typing import Protocol
 
@@ -90,6 +91,51 @@ class TerrainPatch(BaseModel):
             if self.rolling_resistance is None
             else self.rolling_resistance,
         )
+
+
+# --------------------------------------------------------------------------- appearance
+
+TINT_STOPS: tuple[tuple[float, tuple[float, float, float]], ...] = (
+    (0.0, (0.80, 0.90, 0.98)),  # ice: pale blue
+    (0.5, (0.87, 0.87, 0.85)),  # polished tile: neutral
+    (1.0, (0.74, 0.61, 0.52)),  # carpet: warm brown
+)
+"""Friction [-] -> floor tint (red, green, blue) [0-1], linear between the stops and
+constant beyond them. The tints are pale (channels within 0.22 of each other) so a
+patch never looks like the camera's saturated plate."""
+
+
+def friction_tint(mu: float) -> tuple[float, float, float]:
+    """The floor tint (red, green, blue) [0-1] of friction ``mu`` [-] (``TINT_STOPS``).
+
+    >>> friction_tint(0.5)
+    (0.87, 0.87, 0.85)
+    >>> friction_tint(3.0) == friction_tint(1.0)
+    True
+    """
+    stops = TINT_STOPS
+    if mu <= stops[0][0]:
+        return stops[0][1]
+    for (m0, c0), (m1, c1) in itertools.pairwise(stops):
+        if mu <= m1:
+            f = (mu - m0) / (m1 - m0)
+            r, g, b = (a + f * (z - a) for a, z in zip(c0, c1, strict=True))
+            return (r, g, b)
+    return stops[-1][1]
+
+
+def patch_tint(patch: TerrainPatch, robot: RobotSpec) -> tuple[float, float, float]:
+    """A patch's tint (red, green, blue) [0-1], by the mean of its mu_long and mu_lat."""
+    mu_long, mu_lat, _ = patch.coefficient_tuple(robot)
+    return friction_tint(0.5 * (mu_long + mu_lat))
+
+
+def patch_label(patch: TerrainPatch, robot: RobotSpec, index: int) -> str:
+    """A legend entry: the patch's name (or ``terrain[i]``) and its friction."""
+    mu_long, mu_lat, _ = patch.coefficient_tuple(robot)
+    name = patch.name or f"terrain[{index}]"
+    mu = f"mu {mu_long:g}" if mu_long == mu_lat else f"mu {mu_long:g} / {mu_lat:g} (long / lat)"
+    return f"{name}: {mu}"
 
 
 # --------------------------------------------------------------------------- geometry

@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 from sandbox.sensing.vision.camera import Camera, CameraSpec, FloatArray
 from sandbox.world.level import Arena, Bump, Level, Rock
 from sandbox.world.robot import RobotSpec
+from sandbox.world.terrain import patch_tint
 from sandbox.world.types import Pose
 
 Image = NDArray[np.uint8]
@@ -70,6 +71,8 @@ ROCK_BGR = (105.0, 112.0, 118.0)
 TRACK_BGR = (29.0, 28.0, 29.0)
 CHASSIS_SIDE_BGR = (32.0, 42.0, 32.0)
 CHASSIS_TOP_BGR = (50.0, 92.0, 50.0)
+PATCH_GAIN = 215.0
+"""A terrain patch's tint [0-1] times this is its floor colour [0-255]."""
 CHECKER_DARK = 25.0
 CHECKER_LIGHT = 225.0
 
@@ -212,9 +215,17 @@ class _Texture:
 
 
 def _floor(
-    camera: Camera, level_arena: Arena, bumps: Sequence[Bump], rng: np.random.Generator
+    camera: Camera,
+    level_arena: Arena,
+    bumps: Sequence[Bump],
+    rng: np.random.Generator,
+    patches: Sequence[tuple[FloatArray, Colour]] = (),
 ) -> NDArray[np.float32]:
-    """The floor seen through the camera, float BGR (H, W, 3), before lighting."""
+    """The floor seen through the camera, float BGR (H, W, 3), before lighting.
+
+    ``patches`` are terrain patches as (polygon (n, 2) [m], BGR colour), painted over the
+    arena floor in order, under its mottling and seams.
+    """
     spec = camera.spec
     floor_xy = camera.floor_points(0.0)
     finite = np.isfinite(floor_xy).all(axis=-1)
@@ -228,6 +239,8 @@ def _floor(
     tex.image[:] = LAB_FLOOR_BGR
     arena_poly = tex.fixed(np.array([[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]]))
     cv2.fillPoly(tex.image, [arena_poly], ARENA_FLOOR_BGR, cv2.LINE_AA, SHIFT)
+    for polygon, colour in patches:
+        cv2.fillPoly(tex.image, [tex.fixed(polygon)], colour, cv2.LINE_AA, SHIFT)
 
     # Mottling at three scales (2 cm, 10 cm, 50 cm), then tile seams.
     mottle = np.zeros(shape, np.float32)
@@ -371,6 +384,16 @@ class NoiseBank:
 # --------------------------------------------------------------------------- renderer
 
 
+def _patch_bgr(tint: tuple[float, float, float]) -> Colour:
+    """A terrain tint (red, green, blue) [0-1] as a floor colour, BGR [0-255].
+
+    Dimmed to the arena floor's brightness; the tints' low chroma keeps every patch far
+    from the plate's saturation, so the detector's threshold never picks one up.
+    """
+    r, g, b = tint
+    return (PATCH_GAIN * b, PATCH_GAIN * g, PATCH_GAIN * r)
+
+
 def _scaled(colour: Colour, gain: float) -> Colour:
     return (
         min(colour[0] * gain, 255.0),
@@ -445,7 +468,11 @@ class FrameRenderer:
 
         bumps = [s for s in level.stones if isinstance(s, Bump)]
         rocks = [s for s in level.stones if isinstance(s, Rock)]
-        scene = _floor(camera, level.arena, bumps, rng)
+        patches = [
+            (np.asarray(p.points_m, dtype=np.float64), _patch_bgr(patch_tint(p, level.robot)))
+            for p in level.terrain
+        ]
+        scene = _floor(camera, level.arena, bumps, rng, patches)
         if level.arena.walls:
             _draw_walls(scene, camera, level.arena)
         self._scene_base = scene
