@@ -38,7 +38,8 @@ CASES = [
     ((0.4, 0.4), ROBOTS),  # in C's bounding box, in the L's notch
     ((0.1, 0.5), (0.8, 1.5, 0.03)),  # C's upright arm
     ((0.5, 0.1), (0.8, 1.5, 0.03)),  # C's foot
-    ((3.0, 0.1), ROBOTS),  # far from every patch
+    ((3.0, 0.1), ROBOTS),  # far from every patch (beyond the raster)
+    ((-1.0, -0.5), ROBOTS),  # and on the other side
 ]
 
 
@@ -48,7 +49,7 @@ def test_lookup_against_hand_computed_polygons() -> None:
     mu_long, mu_lat, rolling = terrain.coefficients(xy)
     got = np.column_stack([mu_long, mu_lat, rolling])
     np.testing.assert_array_equal(got, np.array([c for _, c in CASES]))
-    assert terrain.patch_index(xy).tolist() == [0, 1, 1, 0, -1, -1, 2, 2, -1]
+    assert terrain.patch_index(xy).tolist() == [0, 1, 1, 0, -1, -1, 2, 2, -1, -1]
 
 
 def test_order_decides_overlaps() -> None:
@@ -64,11 +65,19 @@ def test_lookup_matches_an_independent_point_in_polygon() -> None:
     radii = rng.uniform(0.2, 0.5, 12)  # a star-shaped, generally concave, 12-gon
     star = np.column_stack([1.0 + radii * np.cos(angles), 1.0 + radii * np.sin(angles)])
     patch = TerrainPatch(points_m=[tuple(p) for p in star.tolist()], mu_long=0.2)
+    terrain = TerrainMap([patch], ROBOT)
     xy = rng.uniform(0.4, 1.6, (4000, 2))
+    # And 0.1 mm either side of every edge: the cells the raster leaves to the exact test.
+    t = rng.uniform(0.0, 1.0, (50, 1))
+    for a, b in zip(star, np.roll(star, -1, axis=0), strict=True):
+        normal = np.array([a[1] - b[1], b[0] - a[0]]) / np.hypot(*(b - a))
+        on_edge = a + t * (b - a)
+        xy = np.vstack([xy, on_edge + 1e-4 * normal, on_edge - 1e-4 * normal])
     expected = MplPath(star).contains_points(xy)
-    got = TerrainMap([patch], ROBOT).patch_index(xy) == 0
     assert 0.1 < expected.mean() < 0.9  # the sample covers both sides
-    np.testing.assert_array_equal(got, expected)
+    np.testing.assert_array_equal(terrain.patch_index(xy) == 0, expected)
+    one_by_one = [terrain.patch_index(p[None, :])[0] == 0 for p in xy[::37]]
+    assert one_by_one == expected[::37].tolist()  # a batch and a single point agree
 
 
 def test_no_patches_gives_the_robots_values() -> None:

@@ -8,12 +8,16 @@ the one listed later wins outright: its unset values are the robot's, not those 
 patch beneath it (a patch is a floor covering laid on top of the others).
 
 The lookup (``TerrainMap.coefficients``) runs once per physics step for every contact
-point, so it is vectorised: a bounding-box prefilter over all patches, then the
-crossing-number test (Shimrat 1962, "Algorithm 112: position of point relative to
-polygon", CACM 5(8); the form of Franklin's ``pnpoly``) for every candidate point against
-every edge at once. A point exactly on an edge belongs to one side by the half-open rule
-of that test (an edge counts when it spans ``[y0, y1)``), which is deterministic but not
-symmetric; contact points on a boundary are a measure-zero event in a run.
+point, so it is vectorised and mostly answered by a raster: the patches' bounding box is
+cut into about ``GRID_CELLS`` square cells (1 cm over the whole arena), each holding the
+patch of its centre, or "exact" when a boundary comes near enough to pass through it.
+When no contact stands in such a cell (most steps), a lookup is a few array operations
+(6-8 us for 8-64 contacts, ``benchmarks/test_bench_terrain.py``); otherwise every point
+takes the crossing-number test (Shimrat 1962, "Algorithm 112: position of point relative
+to polygon", CACM 5(8); the form of Franklin's ``pnpoly``) against every edge at once
+(10-20 us). Both give the same answer, so the raster changes speed, never results. A
+point exactly on an edge belongs to one side by the half-open rule of that test (an edge
+counts when it spans ``[y0, y1)``): deterministic, though not symmetric.
 
 With no patches the lookup returns cached read-only arrays of the robot's values.
 """
@@ -21,6 +25,7 @@ With no patches the lookup returns cached read-only arrays of the robot's values
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 from typing import Protocol
 
@@ -31,6 +36,10 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from sandbox.world.robot import RobotSpec
 
 Point = tuple[float, float]
+
+GRID_CELLS = 65536
+"""Cells of the raster that answers most lookups without the exact test (about 1 cm
+cells over the whole arena)."""
 
 FloatArray = NDArray[np.float64]
 
@@ -258,6 +267,37 @@ class TerrainMap:
         owner = np.repeat(np.arange(len(polys)), [len(poly) for poly in polys])
         self._membership = (owner[:, None] == np.arange(len(polys))[None, :]).astype(np.float64)
         self._rank = np.arange(1.0, len(polys) + 1.0)  # the table column of each patch
+        self._build_grid(start, end)
+
+    def _build_grid(self, start: FloatArray, end: FloatArray) -> None:
+        """A raster of the table column over the patches' bounding box, for the fast path.
+
+        A cell whose centre lies farther than 0.75 cell sizes from every edge (beyond its
+        circumradius, h / sqrt(2)) holds no boundary, so every point in it has the column
+        of its centre; the other cells hold -1 and send the lookup to the exact test.
+        Two rings of cells around the box lie off every patch; points beyond the grid are
+        clamped into them.
+        """
+        extent = self._box_hi - self._box_lo
+        cell = max(math.sqrt(extent[0] * extent[1] / GRID_CELLS), 1e-4)  # [m]
+        self._origin = self._box_lo - 2.0 * cell
+        shape = np.ceil(extent / cell).astype(np.intp) + 4
+        self._inv_cell = 1.0 / cell
+        self._grid_max = shape - 1
+        self._strides = np.array([shape[1], 1], dtype=np.intp)
+        i, j = np.meshgrid(np.arange(shape[0]), np.arange(shape[1]), indexing="ij")
+        centres = self._origin + (np.column_stack([i.ravel(), j.ravel()]) + 0.5) * cell
+        near_edge = np.zeros(len(centres), dtype=bool)
+        reach2 = (0.75 * cell) ** 2
+        for a, b in zip(start, end, strict=True):
+            d = b - a
+            t = np.clip((centres - a) @ d / float(d @ d), 0.0, 1.0)
+            gap = centres - a - t[:, None] * d
+            near_edge |= np.einsum("ij,ij->i", gap, gap) <= reach2
+        columns = np.concatenate(
+            [self._exact_columns(centres[k : k + 8192]) for k in range(0, len(centres), 8192)]
+        )
+        self._grid = np.where(near_edge, -1, columns).astype(np.intp)  # flat, row-major
 
     @classmethod
     def from_level(cls, level: _LevelLike) -> TerrainMap:
@@ -281,13 +321,22 @@ class TerrainMap:
         return self._columns_of(xy) - 1
 
     def _columns_of(self, xy: FloatArray) -> NDArray[np.intp]:
-        """The table column of each point: 0 on no patch, p + 1 on patch p (the latest)."""
+        """The table column of each point: 0 on no patch, p + 1 on patch p (the latest).
+
+        From the raster when no point lies in a cell a boundary crosses, else exact.
+        """
         n = xy.shape[0]
         if not self.patches or n == 0:
             return np.zeros(n, dtype=np.intp)
-        near = (xy >= self._box_lo) & (xy <= self._box_hi)
-        if not near.all(axis=1).any():  # every point is off the patches' bounding box
-            return np.zeros(n, dtype=np.intp)
+        cell = ((xy - self._origin) * self._inv_cell).astype(np.intp)
+        np.minimum(np.maximum(cell, 0, out=cell), self._grid_max, out=cell)  # clamp to grid
+        columns: NDArray[np.intp] = self._grid.take(cell @ self._strides)
+        if columns.min() >= 0:
+            return columns
+        return self._exact_columns(xy)
+
+    def _exact_columns(self, xy: FloatArray) -> NDArray[np.intp]:
+        """``_columns_of`` by the crossing test against every edge at once."""
         px, py = xy[:, 0:1], xy[:, 1:2]  # (n, 1) against the edges (E,)
         crosses = (
             (py >= self._y_lo) & (py < self._y_hi) & (px < self._x0 + (py - self._y0) * self._slope)
@@ -316,5 +365,5 @@ class TerrainMap:
                     array.flags.writeable = False
                 cached = self._cached[n] = (arrays[0], arrays[1], arrays[2])
             return cached
-        mu_long, mu_lat, rolling = self._table[:, self._columns_of(xy)]
+        mu_long, mu_lat, rolling = self._table.take(self._columns_of(xy), axis=1)
         return mu_long, mu_lat, rolling
