@@ -45,10 +45,11 @@ FloatArray = NDArray[np.float64]
 
 
 class TerrainPatch(BaseModel):
-    """A floor patch (a `[[terrain]]` table): a simple polygon with its own friction.
+    """A floor patch with its own friction; unset values are the robot's, a later patch wins.
 
-    Unset coefficients are the robot's (``[robot]``); a later patch wins where patches
-    overlap.
+    A track contact on the patch takes its values. Where patches overlap, the later one
+    wins outright (its unset values are the robot's). Plots, the play window and the
+    camera tint a patch by its mean friction.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
