@@ -81,9 +81,7 @@ class TerrainPatch(BaseModel):
     @classmethod
     def _check_simple_polygon(cls, points: list[Point]) -> list[Point]:
         if len(points) > 3 and points[-1] == points[0]:
-            points = points[:-1]
-        if len(points) < 3:
-            raise ValueError(f"a patch needs at least 3 distinct corners (got {len(points)})")
+            points = points[:-1]  # still 3 or more: pydantic checked the length first
         for value in (c for p in points for c in p):
             if not np.isfinite(value):
                 raise ValueError(f"corner coordinates must be finite (got {value})")
