@@ -116,5 +116,7 @@ def test_render_and_detect_fps(benchmark: Any, case: str) -> None:
     verdict = "" if goal is None else f" (goal {goal:,}: {'met' if fps >= goal else 'MISSED'})"
     if goal is not None:
         benchmark.extra_info["goal_met"] = fps >= goal
-    print(f"\n{case}: render + detect {1e6 / fps:.0f} us per frame, {fps:.0f} frames/s "
-          f"(median){verdict}")
+    print(
+        f"\n{case}: render + detect {1e6 / fps:.0f} us per frame, {fps:.0f} frames/s "
+        f"(median){verdict}"
+    )

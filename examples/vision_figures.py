@@ -42,8 +42,10 @@ CASES: list[tuple[str, str | None, list[str]]] = [
 
 def main() -> None:
     """Run every case and print the table."""
-    print(f"{'case':46s} {'rms_est':>8s} {'max_est':>8s} {'track':>8s} {'gap':>6s} "
-          f"{'valid':>6s} {'flips':>5s} passed")
+    print(
+        f"{'case':46s} {'rms_est':>8s} {'max_est':>8s} {'track':>8s} {'gap':>6s} "
+        f"{'valid':>6s} {'flips':>5s} passed"
+    )
     for name, controller, sets in CASES:
         level = load_level(LEVEL, sets)
         result = run_level(level, controller=controller, plots=False)
@@ -54,10 +56,12 @@ def main() -> None:
         gap_text = f"{1e3 * err[gap].max():6.2f}" if any("hand" in x for x in sets) else "     -"
         heading = np.abs(np.remainder(c["theta_est"] - c["theta"] + math.pi, 2 * math.pi) - math.pi)
         flips = int(np.sum((c["accepted"] > 0) & (heading > 0.5 * math.pi)))
-        print(f"{name:46s} {1e3 * s['rms_vision_position_error_m']:8.2f} "
-              f"{1e3 * s['max_vision_position_error_m']:8.2f} "
-              f"{1e3 * s['max_position_error_after_settle_m']:8.2f} {gap_text} "
-              f"{c['valid'].mean():6.3f} {flips:5d} {s['passed']}")
+        print(
+            f"{name:46s} {1e3 * s['rms_vision_position_error_m']:8.2f} "
+            f"{1e3 * s['max_vision_position_error_m']:8.2f} "
+            f"{1e3 * s['max_position_error_after_settle_m']:8.2f} {gap_text} "
+            f"{c['valid'].mean():6.3f} {flips:5d} {s['passed']}"
+        )
 
 
 if __name__ == "__main__":

@@ -113,8 +113,9 @@ def test_thin_prism_terms_move_points_by_their_equation() -> None:
     np.testing.assert_allclose(shift[:, 0], f * (s[0] * r2 + s[1] * r2 * r2), atol=1e-9)
     np.testing.assert_allclose(shift[:, 1], f * (s[2] * r2 + s[3] * r2 * r2), atol=1e-9)
     # OpenCV's own 12-term projection agrees with the model's equations.
-    cv = cv2.projectPoints(points, prism.rvec, prism.translation, prism.camera_matrix,
-                           prism.dist_coeffs)[0].reshape(-1, 2)
+    cv = cv2.projectPoints(
+        points, prism.rvec, prism.translation, prism.camera_matrix, prism.dist_coeffs
+    )[0].reshape(-1, 2)
     np.testing.assert_allclose(cv, prism.project(points), atol=1e-6)
 
 

@@ -19,6 +19,7 @@ from sandbox.sensing.vision.occluders import OccluderSpec
 from sandbox.sensing.vision.spec import CameraSpec, EkfSpec
 from sandbox.world import level as lv
 from sandbox.world.robot import RobotSpec
+from sandbox.world.terrain import TerrainPatch
 
 SECTIONS: tuple[tuple[str, type[BaseModel], str], ...] = (
     ("(top level)", lv.Level, ""),
@@ -31,6 +32,7 @@ SECTIONS: tuple[tuple[str, type[BaseModel], str], ...] = (
     ("[trajectory] kind = \"spline\"", lv.SplineTrajectory, ""),
     ("[[stones]] kind = \"bump\"", lv.Bump, ""),
     ("[[stones]] kind = \"rock\"", lv.Rock, ""),
+    ("[[terrain]]", TerrainPatch, ""),
     ("[timing]", lv.Timing, ""),
     ("[sensor]", lv.Sensor, ""),
     ("[sensor.camera]", CameraSpec, ""),

@@ -266,4 +266,3 @@ def match_order(
     best = min(candidates, key=lambda g: float(np.sum((g - target) ** 2)))
     result: NDArray[np.float32] = np.ascontiguousarray(best.reshape(-1, 1, 2), dtype=np.float32)
     return result
-

@@ -192,9 +192,7 @@ def calibrate(
         object_points.append(obj)
         image_points.append(match_order(corners, expected, board))
     if len(object_points) < 4:
-        raise CalibrationError(
-            f"only {len(object_points)} of {3 * n_views} held boards were found"
-        )
+        raise CalibrationError(f"only {len(object_points)} of {3 * n_views} held boards were found")
 
     floor_world: list[NDArray[np.float32]] = []
     floor_image: list[NDArray[np.float32]] = []

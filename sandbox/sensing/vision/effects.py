@@ -198,6 +198,6 @@ def vignetting_gain(height: int, width: int, strength: float) -> NDArray[np.floa
     r2 = (u * u + v * v) / (1.0 + (height / width) ** 2)
     # cos^4 of a field angle whose value at the corner gives 1 - strength.
     c4_corner = 1.0 - strength
-    tan2 = (c4_corner ** -0.5 - 1.0) * r2
+    tan2 = (c4_corner**-0.5 - 1.0) * r2
     result: NDArray[np.float32] = (1.0 / (1.0 + tan2) ** 2).astype(np.float32)
     return result

@@ -27,6 +27,12 @@ TEXEL_M = 0.004
 ARENA_FLOOR_BGR = (168.0, 178.0, 186.0)
 LAB_FLOOR_BGR = (92.0, 96.0, 100.0)
 TAPE_BGR = (150.0, 192.0, 206.0)
+PATCH_GAIN = 215.0
+"""A terrain patch's tint [0-1] times this is its floor colour [0-255]."""
+
+Colour = tuple[float, float, float]
+Patch = tuple[FloatArray, Colour]
+"""A terrain patch to paint: its polygon (n, 2) [m] and BGR colour [0-255]."""
 
 
 def smooth_field(
@@ -59,6 +65,16 @@ class FloorTexture:
         return np.rint(self.to_texel(xy) * (1 << SHIFT)).astype(np.int32)
 
 
+def patch_bgr(tint: tuple[float, float, float]) -> Colour:
+    """A terrain tint (red, green, blue) [0-1] as a floor colour, BGR [0-255].
+
+    Dimmed to the arena floor's brightness; the tints' low chroma keeps every patch far
+    from the plate's saturation, so the detector's threshold never picks one up.
+    """
+    r, g, b = tint
+    return (PATCH_GAIN * b, PATCH_GAIN * g, PATCH_GAIN * r)
+
+
 def floor_texture(
     arena: Arena,
     bumps: Sequence[Bump],
@@ -66,12 +82,15 @@ def floor_texture(
     hi: FloatArray,
     strength: float,
     rng: np.random.Generator,
+    patches: Sequence[Patch] = (),
 ) -> FloorTexture:
     """Paint the floor over the world rectangle ``lo``-``hi`` [m]: arena, mottling, seams, tape.
 
     Args:
         arena: the arena (its floor is lighter than the lab's around it).
         bumps: stones under tape.
+        patches: terrain patches, painted over the arena floor in order, under its
+            mottling and seams.
         lo: (x, y) lower corner of the area to paint [m].
         hi: (x, y) upper corner [m].
         strength: contrast of the texture and seams [0-1].
@@ -87,6 +106,8 @@ def floor_texture(
     tex.image[:] = LAB_FLOOR_BGR
     arena_poly = tex.fixed(np.array([[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]]))
     cv2.fillPoly(tex.image, [arena_poly], ARENA_FLOOR_BGR, cv2.LINE_AA, SHIFT)
+    for polygon, colour in patches:
+        cv2.fillPoly(tex.image, [tex.fixed(polygon)], colour, cv2.LINE_AA, SHIFT)
 
     # Mottling at three scales (2 cm, 10 cm, 50 cm), then tile seams.
     mottle = np.zeros(shape, np.float32)
@@ -124,14 +145,18 @@ def floor_texture(
 
 
 def floor_view(
-    camera: Camera, arena: Arena, bumps: Sequence[Bump], rng: np.random.Generator
+    camera: Camera,
+    arena: Arena,
+    bumps: Sequence[Bump],
+    rng: np.random.Generator,
+    patches: Sequence[Patch] = (),
 ) -> NDArray[np.float32]:
     """The floor seen through the camera, float BGR (H, W, 3), before lighting."""
     floor_xy = camera.floor_points(0.0)
     finite = np.isfinite(floor_xy).all(axis=-1)
     lo = floor_xy[finite].min(axis=0) - 0.1
     hi = floor_xy[finite].max(axis=0) + 0.1
-    tex = floor_texture(arena, bumps, lo, hi, camera.spec.floor_texture, rng)
+    tex = floor_texture(arena, bumps, lo, hi, camera.spec.floor_texture, rng, patches)
     texel = tex.to_texel(floor_xy).astype(np.float32)
     floor = cv2.remap(
         tex.image, texel[..., 0], texel[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE

@@ -108,8 +108,12 @@ def _lift(xy: FloatArray, z: float) -> FloatArray:
     return np.column_stack([xy, np.full(len(xy), z)])
 
 
-def fill_polygon(image: NDArray[np.uint8], uv: FloatArray, colour: tuple[float, float, float],
-                 origin: tuple[int, int]) -> None:
+def fill_polygon(
+    image: NDArray[np.uint8],
+    uv: FloatArray,
+    colour: tuple[float, float, float],
+    origin: tuple[int, int],
+) -> None:
     """Fill a projected outline (N, 2) [px] into ``image`` whose corner is ``origin``."""
     shift = 4
     q = np.rint((uv - origin) * (1 << shift)).astype(np.int32)

@@ -44,7 +44,7 @@ from sandbox.sensing.vision.effects import (
     full_frame,
     vignetting_gain,
 )
-from sandbox.sensing.vision.floor import floor_view
+from sandbox.sensing.vision.floor import floor_view, patch_bgr
 from sandbox.sensing.vision.occluders import fill_polygon, occluder_polygon
 from sandbox.sensing.vision.scene import (
     CHECKER_DARK,
@@ -70,6 +70,7 @@ from sandbox.sensing.vision.shapes import (
     rocket_plate,
 )
 from sandbox.world.level import Bump, Level, Rock
+from sandbox.world.terrain import patch_tint
 from sandbox.world.types import Pose
 
 __all__ = [
@@ -157,7 +158,11 @@ class FrameRenderer:
 
         bumps = [s for s in level.stones if isinstance(s, Bump)]
         rocks = [s for s in level.stones if isinstance(s, Rock)]
-        scene = floor_view(camera, level.arena, bumps, rng)
+        patches = [
+            (np.asarray(p.points_m, dtype=np.float64), patch_bgr(patch_tint(p, level.robot)))
+            for p in level.terrain
+        ]
+        scene = floor_view(camera, level.arena, bumps, rng, patches)
         if level.arena.walls:
             draw_walls(scene, camera, level.arena)
         self._scene_base = scene

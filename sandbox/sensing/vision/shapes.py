@@ -31,6 +31,7 @@ TRACK_BGR = (29.0, 28.0, 29.0)
 CHASSIS_SIDE_BGR = (32.0, 42.0, 32.0)
 CHASSIS_TOP_BGR = (50.0, 92.0, 50.0)
 
+
 def rocket_plate(robot: RobotSpec) -> FloatArray:
     """The rocket-shaped plate's outline in the body frame, (N, 2) [m].
 
