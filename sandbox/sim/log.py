@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from sandbox.sensing.pose import SensorReading
+
 COLUMNS: tuple[tuple[str, str], ...] = (
     ("t", "time [s]"),
     ("x", "true x [m]"),
@@ -50,6 +52,18 @@ COLUMNS: tuple[tuple[str, str], ...] = (
 """Numeric log columns and their meaning; ``driver`` (text) follows them in the CSV."""
 
 COLUMN_NAMES = tuple(name for name, _ in COLUMNS)
+
+
+def reading_columns(reading: SensorReading) -> tuple[float, ...]:
+    """The last ten columns (``valid`` to ``accepted``) from a sensor reading."""
+    return (
+        float(reading.valid),
+        reading.quality,
+        *reading.std,
+        *reading.innovation,
+        reading.nis,
+        float(reading.accepted),
+    )
 
 
 class RunLog:

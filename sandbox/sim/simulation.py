@@ -31,7 +31,7 @@ import numpy as np
 from sandbox.backends import Backend, RobotState, make_backend
 from sandbox.sensing.pose import PoseSensor, SensorReading, TruthSensor
 from sandbox.sim.drive import saturate, twist_to_wheels
-from sandbox.sim.log import RunLog
+from sandbox.sim.log import RunLog, reading_columns
 from sandbox.world.level import Level
 from sandbox.world.trajectories import Trajectory, make_trajectory
 from sandbox.world.types import (
@@ -230,12 +230,7 @@ class Simulation:
                 state.twist.v,
                 state.twist.r,
                 float(self.backend.contacts),
-                float(reading.valid),
-                reading.quality,
-                *reading.std,
-                *reading.innovation,
-                reading.nis,
-                float(reading.accepted),
+                *reading_columns(reading),
             ),
             driver,
         )

@@ -621,6 +621,7 @@ def _observe(sim: Any) -> None:
 
 def _log_step(sim: Any, wheels: WheelSpeeds) -> None:
     """Log one control step of a batch member as ``Simulation.step`` does, without advancing."""
+    from sandbox.sim.log import reading_columns
     from sandbox.world.types import TrackingError, wrap_angle
 
     state, ref, reading = sim._state, sim._reference, sim._reading
@@ -637,6 +638,7 @@ def _log_step(sim: Any, wheels: WheelSpeeds) -> None:
             state.wheels.left, state.wheels.right,
             state.twist.u, state.twist.v, state.twist.r,
             float(sim.backend.contacts),
+            *reading_columns(reading),
         ),
         "controller",
     )
