@@ -30,7 +30,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, Protocol
+from typing import Literal
 
 import numpy as np
 
@@ -38,6 +38,7 @@ from sandbox.backends import RobotState
 from sandbox.sensing.pose import SensorReading
 from sandbox.sensing.vision.calibration import Calibration, CalibrationError, calibrate
 from sandbox.sensing.vision.camera import Camera, CameraSpec
+from sandbox.sensing.vision.compensation import ConstantVelocityCompensator, LatencyCompensator
 from sandbox.sensing.vision.detect import Detection, HeadingUnwrapper, PlateDetector
 from sandbox.sensing.vision.effects import full_frame
 from sandbox.sensing.vision.estimator import Fusion, PoseEkf, advance_pose
@@ -53,57 +54,6 @@ HEADING_MARGIN_RAD = 0.5
 _EPS_S = 1e-9
 _BLUR_STEP_PX = 0.5
 """Motion blur uses about one sub-pose per half pixel of motion over the exposure."""
-
-
-class LatencyCompensator(Protocol):
-    """Predicts the pose at the current time from delayed measurements."""
-
-    def reset(self, pose: Pose) -> None:
-        """Start a run at ``pose``."""
-        ...
-
-    def update(self, t_capture: float, pose: Pose) -> None:
-        """A measurement of the pose at ``t_capture`` [s] has arrived."""
-        ...
-
-    def predict(self, t: float, held: Pose) -> Pose:
-        """The estimate for time ``t`` [s]; ``held`` is the last measurement."""
-        ...
-
-
-class ConstantVelocityCompensator:
-    """Extrapolate the last two measurements at constant world velocity.
-
-    Args:
-        max_horizon_s: never extrapolate further than this past the last capture [s]
-            (when detection is lost the estimate then stops).
-    """
-
-    def __init__(self, max_horizon_s: float = 0.3) -> None:
-        self.max_horizon_s = max_horizon_s
-        self._last: tuple[float, Pose] | None = None
-        self._rate = (0.0, 0.0, 0.0)
-
-    def reset(self, pose: Pose) -> None:
-        """Forget the motion."""
-        self._last = None
-        self._rate = (0.0, 0.0, 0.0)
-
-    def update(self, t_capture: float, pose: Pose) -> None:
-        """Update the velocity from the previous measurement."""
-        if self._last is not None and t_capture > self._last[0] + _EPS_S:
-            t0, p0 = self._last
-            dt = t_capture - t0
-            self._rate = ((pose.x - p0.x) / dt, (pose.y - p0.y) / dt, (pose.theta - p0.theta) / dt)
-        self._last = (t_capture, pose)
-
-    def predict(self, t: float, held: Pose) -> Pose:
-        """``held`` moved on by the velocity for the time since its capture."""
-        if self._last is None:
-            return held
-        dt = min(max(t - self._last[0], 0.0), self.max_horizon_s)
-        vx, vy, vr = self._rate
-        return Pose(held.x + vx * dt, held.y + vy * dt, held.theta + vr * dt)
 
 
 @dataclass(frozen=True, slots=True)
