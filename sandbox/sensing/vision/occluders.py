@@ -15,7 +15,7 @@ t_end_s``, at the height given (so the camera's perspective applies):
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Literal, Protocol
 
 import cv2
 import numpy as np
@@ -118,3 +118,50 @@ def fill_polygon(
     shift = 4
     q = np.rint((uv - origin) * (1 << shift)).astype(np.int32)
     cv2.fillPoly(image, [q], colour, cv2.LINE_AA, shift)
+
+
+class Projector(Protocol):
+    """What drawing occluders needs of a camera model (``camera.CameraModel`` has it)."""
+
+    def project(self, points: FloatArray) -> FloatArray:
+        """World points (N, 3) [m] to pixels (N, 2)."""
+        ...
+
+    def visible(self, points: FloatArray) -> NDArray[np.bool_]:
+        """Which world points (N, 3) are in front of the camera, where the model holds."""
+        ...
+
+
+def project_occluders(
+    specs: tuple[OccluderSpec, ...],
+    model: Projector,
+    robot: Pose | None,
+    plate: FloatArray,
+    plate_height_m: float,
+    t: float,
+) -> list[tuple[FloatArray, tuple[float, float, float]]]:
+    """The occluders active at ``t`` [s], projected through ``model``: (pixels (N, 2), BGR)."""
+    out = []
+    for spec in specs:
+        if not spec.active(t):
+            continue
+        found = occluder_polygon(spec, robot, plate, plate_height_m)
+        if found is None:
+            continue
+        world, colour = found
+        world = _densify(world, 0.02)
+        if not model.visible(world).all():
+            continue
+        out.append((model.project(world), colour))
+    return out
+
+
+def _densify(poly: FloatArray, step: float) -> FloatArray:
+    """Points along a closed polygon's edges, none longer than ``step`` [m] (lens bends them)."""
+    out: list[FloatArray] = []
+    n = len(poly)
+    for i in range(n):
+        a, b = poly[i], poly[(i + 1) % n]
+        k = max(1, math.ceil(float(np.linalg.norm(b - a)) / step))
+        out.append(a + (np.arange(k)[:, None] / k) * (b - a))
+    return np.concatenate(out)

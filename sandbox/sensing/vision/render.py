@@ -45,7 +45,8 @@ from sandbox.sensing.vision.effects import (
     vignetting_gain,
 )
 from sandbox.sensing.vision.floor import floor_view, patch_bgr
-from sandbox.sensing.vision.occluders import fill_polygon, occluder_polygon
+from sandbox.sensing.vision.occluders import fill_polygon, project_occluders
+from sandbox.sensing.vision.robot_draw import draw_robot, merge, overlap
 from sandbox.sensing.vision.scene import (
     CHECKER_DARK,
     CHECKER_LIGHT,
@@ -58,14 +59,12 @@ from sandbox.sensing.vision.shapes import (
     CHASSIS_SIDE_BGR,
     CHASSIS_TOP_BGR,
     SHIFT,
-    SUPERSAMPLE,
     TRACK_BGR,
     Box,
     Colour,
     Image,
     RobotShape,
     RockShape,
-    densify,
     polygon_centroid,
     rocket_plate,
 )
@@ -82,37 +81,6 @@ __all__ = [
     "render_frame",
     "rocket_plate",
 ]
-
-
-def _scaled(colour: Colour, gain: float) -> Colour:
-    return (
-        min(colour[0] * gain, 255.0),
-        min(colour[1] * gain, 255.0),
-        min(colour[2] * gain, 255.0),
-    )
-
-
-def _overlap(a: Box, b: Box) -> bool:
-    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
-
-
-def _merge(boxes: list[Box]) -> list[Box]:
-    """Union overlapping boxes until none overlap."""
-    out = list(boxes)
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(out)):
-            for j in range(i + 1, len(out)):
-                a, b = out[i], out[j]
-                if _overlap(a, b):
-                    out[i] = (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
-                    del out[j]
-                    merged = True
-                    break
-            if merged:
-                break
-    return out
 
 
 class FrameRenderer:
@@ -271,7 +239,7 @@ class FrameRenderer:
                 if box is not None:
                     dirty.append(box)
             self._rock_poses[i] = new
-        dirty = _merge(dirty)
+        dirty = merge(dirty)
         for box in dirty:
             self._update_background(box)
         return dirty
@@ -327,48 +295,6 @@ class FrameRenderer:
         moved = cv2.projectPoints(world, self._rvec, self._tvec, self._k, self._dist)[0]
         return np.asarray(moved, dtype=np.float64).reshape(-1, 2)
 
-    def _draw_robot(
-        self, image: Image, uv: FloatArray, origin: tuple[int, int], gain: float
-    ) -> None:
-        shape = self.shape
-        q = np.rint((uv[: shape.plate_slice.start] - origin) * (1 << SHIFT)).astype(np.int32)
-        track, side, top, plate = (_scaled(c, gain) for c in self._colours)
-        hull_l = cv2.convexHull(q[shape.track_left])
-        hull_r = cv2.convexHull(q[shape.track_right])
-        hull_c = cv2.convexHull(q[shape.chassis])
-        cv2.fillPoly(image, [hull_l, hull_r], track, cv2.LINE_8, SHIFT)
-        cv2.fillPoly(image, [hull_c], side, cv2.LINE_8, SHIFT)
-        cv2.fillPoly(image, [q[shape.chassis_top]], top, cv2.LINE_8, SHIFT)
-        self._draw_plate(image, uv[shape.plate_slice] - origin, plate)
-
-    def _draw_plate(self, image: Image, uv: FloatArray, colour: tuple[float, float, float]) -> None:
-        """Fill the plate with its pixel coverage (8 x 8 supersampling).
-
-        As a sensor integrating light over each pixel would: the partly covered edge
-        pixels carry the plate's sub-pixel position.
-        """
-        rows, cols = image.shape[:2]
-        lo = uv.min(axis=0)
-        hi = uv.max(axis=0)
-        x0 = max(math.floor(lo[0]) - 1, 0)
-        y0 = max(math.floor(lo[1]) - 1, 0)
-        x1 = min(math.ceil(hi[0]) + 2, cols)
-        y1 = min(math.ceil(hi[1]) + 2, rows)
-        if x0 >= x1 or y0 >= y1:
-            return
-        s = SUPERSAMPLE
-        fine = np.rint(((uv - (x0, y0)) * s + 0.5 * (s - 1)) * (1 << SHIFT)).astype(np.int32)
-        mask = np.zeros(((y1 - y0) * s, (x1 - x0) * s), np.uint8)
-        cv2.fillPoly(mask, [fine], 255, cv2.LINE_8, SHIFT)
-        alpha = cv2.resize(mask, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA).astype(
-            np.float32
-        )
-        alpha *= 1.0 / 255.0
-        patch = image[y0:y1, x0:x1]
-        paint = np.empty_like(patch)
-        paint[:] = colour
-        cv2.blendLinear(patch, paint, 1.0 - alpha, alpha, dst=patch)
-
     # ----------------------------------------------------------------- frames
 
     def render(
@@ -418,7 +344,14 @@ class FrameRenderer:
         box: Box | None = None
         if uvs:
             box = self._clip_box(uvs[0] if len(uvs) == 1 else np.concatenate(uvs), 1 + self._blur_r)
-        occluded = self._occluder_outlines(poses[0] if poses else None, t)
+        occluded = project_occluders(
+            self._occluders,
+            self.camera.model,
+            poses[0] if poses else None,
+            self.shape.plate,
+            self.spec.plate_height_m,
+            t,
+        )
         occ_boxes = [b for b in (self._clip_box(uv, 2) for uv, _ in occluded) if b is not None]
         dirty = dirty + self._occluder_boxes + occ_boxes
         self._occluder_boxes = occ_boxes
@@ -427,8 +360,8 @@ class FrameRenderer:
             regions: list[Box] = [(0, 0, self._w, self._h)]
         else:
             prev = self._prev_box
-            if prev is None or box is None or dirty or not _overlap(prev, box):
-                regions = _merge([b for b in (prev, box) if b is not None] + dirty)
+            if prev is None or box is None or dirty or not overlap(prev, box):
+                regions = merge([b for b in (prev, box) if b is not None] + dirty)
             else:
                 regions = [
                     (
@@ -459,24 +392,6 @@ class FrameRenderer:
         view.flags.writeable = False
         return view
 
-    def _occluder_outlines(
-        self, robot: Pose | None, t: float
-    ) -> list[tuple[FloatArray, tuple[float, float, float]]]:
-        """The active occluders projected to pixels, with their colours."""
-        out = []
-        for spec in self._occluders:
-            if not spec.active(t):
-                continue
-            found = occluder_polygon(spec, robot, self.shape.plate, self.spec.plate_height_m)
-            if found is None:
-                continue
-            world, colour = found
-            world = densify(world, 0.02)
-            if not self.camera.model.visible(world).all():
-                continue
-            out.append((self.camera.model.project(world), colour))
-        return out
-
     def _draw_robots(self, frame: Image, box: Box, uvs: list[FloatArray]) -> None:
         x0, y0, x1, y1 = box
         centre = uvs[0][self.shape.plate_slice.start]
@@ -485,13 +400,13 @@ class FrameRenderer:
         gain = float(self._gain[gv, gu])
         target = frame[y0:y1, x0:x1]
         if len(uvs) == 1:
-            self._draw_robot(target, uvs[0], (x0, y0), gain)
+            draw_robot(target, self.shape, self._colours, uvs[0], (x0, y0), gain)
         else:
             acc = np.zeros(target.shape, np.uint16)
             back = self._background[y0:y1, x0:x1]
             for uv in uvs:
                 buf = back.copy()
-                self._draw_robot(buf, uv, (x0, y0), gain)
+                draw_robot(buf, self.shape, self._colours, uv, (x0, y0), gain)
                 acc += buf
             n = len(uvs)
             target[:] = (acc + n // 2) // n
