@@ -158,8 +158,8 @@ def test_incompatible_levels_and_views() -> None:
     b = load_level(LEVELS / "paper-circle.toml", ["arena.width_m=3.0"])
     with pytest.raises(LevelError, match="same arena"):
         BatchPhysics([a, b])
-    with pytest.raises(LevelError, match="unstable"):
-        BatchPhysics([load_level(LEVELS / "paper-circle.toml", ["robot.slip_epsilon_mps=0.001"])])
+    with pytest.raises(LevelError, match=r"same timing\.physics_hz"):
+        BatchPhysics([a, load_level(LEVELS / "paper-circle.toml", ["timing.physics_hz=100"])])
     view = BatchPhysics([a]).view(0)
     with pytest.raises(RuntimeError, match="whole batch"):
         view.advance(WheelSpeeds(1.0, 1.0), 1)

@@ -12,17 +12,13 @@ from hypothesis import strategies as st
 
 from sandbox.backends import Backend, make_backend
 from sandbox.backends.physics import (
-    STIFFNESS_LIMIT,
     PhysicsBackend,
     bump_height,
     bump_slope,
-    check_stability,
     contact_friction,
     rolling_resistance,
-    stiffness_number,
 )
 from sandbox.sim.drive import lag_factor
-from sandbox.world.errors import LevelError
 from sandbox.world.level import Level, validate_level
 from sandbox.world.robot import GRAVITY, RobotSpec
 from sandbox.world.types import Pose, WheelSpeeds
@@ -42,6 +38,8 @@ def make_level(
             "arena": {"walls": walls},
             "robot": robot or {},
             "stones": stones or [],
+            # The step counts below are written for 500 Hz.
+            "timing": {"physics_hz": 500.0},
         }
     )
 
@@ -92,9 +90,10 @@ def test_friction_saturates_at_coulomb() -> None:
 
 
 def test_rolling_resistance_opposes_motion() -> None:
-    assert rolling_resistance(0.2, 1.0, 0.03, 0.015) == pytest.approx(-0.03, rel=1e-6)
-    assert rolling_resistance(-0.2, 1.0, 0.03, 0.015) == pytest.approx(0.03, rel=1e-6)
-    assert rolling_resistance(0.0, 1.0, 0.03, 0.015) == 0.0
+    # Far above v_eps it is f_r N against the motion (to (v_eps / v)^2 / 2 = 1e-5).
+    assert rolling_resistance(0.2, 1.0, 0.03, 0.001) == pytest.approx(-0.03, rel=2e-5)
+    assert rolling_resistance(-0.2, 1.0, 0.03, 0.001) == pytest.approx(0.03, rel=2e-5)
+    assert rolling_resistance(0.0, 1.0, 0.03, 0.001) == 0.0
 
 
 def test_bump_profile_slope_is_its_derivative() -> None:
@@ -114,36 +113,72 @@ def test_bump_profile_slope_is_its_derivative() -> None:
 # --------------------------------------------------------------------------- stability
 
 
-def test_default_robot_is_stable() -> None:
-    spec = RobotSpec()
-    sigma = stiffness_number(spec, 1.0 / 500.0)
-    # The translational mode dominates: mu g dt / eps plus rolling resistance.
-    rough = (spec.mu_long + spec.rolling_resistance) * GRAVITY * (1.0 / 500.0)
-    assert sigma == pytest.approx(rough / spec.slip_epsilon_mps, rel=1e-9)
-    assert sigma < STIFFNESS_LIMIT
-    check_stability(spec, 1.0 / 500.0)
+@pytest.mark.parametrize(
+    "robot,hz",
+    [
+        ({"mu_long": 1.2, "mu_lat": 1.2}, 500.0),
+        ({"mu_lat": 1.6}, 250.0),
+        ({"mu_long": 1.5, "mu_lat": 3.0, "slip_epsilon_mps": 1e-5}, 50.0),
+        ({}, 50.0),
+    ],
+)
+def test_any_friction_and_step_is_accepted_and_stays_bounded(
+    robot: dict[str, Any], hz: float
+) -> None:
+    # The implicit step has no stability limit: settings the explicit step refused run,
+    # and a hard reversal of the belts never drives the body faster than the belts.
+    level = validate_level(
+        {
+            "name": "test",
+            "start": {"x_m": 1.2, "y_m": 1.35},
+            "trajectory": {"kind": "line", "start_m": [0.0, 0.0]},
+            "robot": {"wheel_time_constant_s": 0.0, **robot},
+            "timing": {"physics_hz": hz, "control_hz": 50.0},
+        }
+    )
+    backend = make(level)
+    top = level.robot.max_track_speed_mps
+    fastest = 0.0
+    for command in ((10.0, 10.0), (-10.0, -10.0), (10.0, -10.0), (-10.0, 10.0)):
+        for _ in range(int(hz)):  # one second each
+            backend.advance(WheelSpeeds(*command), 1)
+            twist = backend.state().twist
+            assert all(math.isfinite(v) for v in twist)
+            fastest = max(fastest, math.hypot(twist.u, twist.v))
+    assert fastest <= top * (1.0 + 1e-9)
 
 
-def test_tiny_epsilon_is_rejected_with_a_remedy() -> None:
-    level = make_level(robot={"slip_epsilon_mps": 0.001})
-    with pytest.raises(LevelError) as info:
-        make(level)
-    assert info.value.key == "robot.slip_epsilon_mps"
-    assert info.value.source == "<level>"
-    assert "raise robot.slip_epsilon_mps" in info.value.problem
-    assert "physics_hz" in info.value.problem
-
-
-def test_suggested_epsilon_passes() -> None:
-    with pytest.raises(LevelError) as info:
-        make(make_level(robot={"slip_epsilon_mps": 0.004}))
-    suggested = float(info.value.problem.split("at least ")[1].split(" m/s")[0])
-    make(make_level(robot={"slip_epsilon_mps": suggested * 1.001}))
+def test_a_sliding_contact_never_reverses_its_slip() -> None:
+    # One dimension of the step: a body sliding at s over a still belt stops at
+    # s rho / (rho + mu g dt) per step: the slip keeps its sign and shrinks.
+    level = validate_level(
+        {
+            "name": "test",
+            "start": {"x_m": 1.2, "y_m": 1.35},
+            "trajectory": {"kind": "line", "start_m": [0.0, 0.0]},
+            "robot": {"rolling_resistance": 0.0, "slip_epsilon_mps": 1e-4},
+            "timing": {"physics_hz": 50.0, "control_hz": 50.0},
+        }
+    )
+    backend = make(level)
+    backend._body.velocity = (0.2, 0.0)
+    speeds = [0.2]
+    for _ in range(20):
+        backend.advance(WheelSpeeds(0.0, 0.0), 1)
+        speeds.append(backend.state().twist.u)
+    assert all(0.0 <= b <= a for a, b in zip(speeds, speeds[1:], strict=False))
+    # The first step is the formula's (rho = s here), and the slip then collapses.
+    c = 0.8 * GRAVITY / 50.0
+    assert speeds[1] == pytest.approx(0.2 * 0.2 / (0.2 + c), rel=1e-6)
+    # Once the slip s is below v_eps, rho <= sqrt(2) v_eps: each step divides it by at
+    # least (rho + c) / rho > 1000.
+    small = [k for k, v in enumerate(speeds) if 0.0 < v < 1e-4]
+    assert small and all(speeds[k + 1] <= 1e-3 * speeds[k] for k in small if k + 1 < 21)
 
 
 @pytest.mark.parametrize("command", [(10.0, 10.0), (10.0, -10.0), (10.0, 4.0)])
 def test_step_response_does_not_ring(command: tuple[float, float]) -> None:
-    # Instant belt speeds (no wheel lag) are the hardest case for the explicit step.
+    # Instant belt speeds (no wheel lag) are the hardest case for a friction step.
     backend = make(make_level(robot={"wheel_time_constant_s": 0.0}))
     twists = []
     for _ in range(500):
@@ -175,7 +210,7 @@ def test_robot_at_rest_stays_at_rest() -> None:
     state = backend.state()
     assert state.pose == start.pose
     assert (state.twist.u, state.twist.v, state.twist.r) == (0.0, 0.0, 0.0)
-    assert state.t == pytest.approx(4.0)
+    assert state.t == pytest.approx(2000 * backend.dt)
     assert backend.physics_steps == 2000
 
 
@@ -229,9 +264,28 @@ def test_wheel_loop_is_the_first_order_lag() -> None:
     level = make_level()
     backend = make(level)
     backend.advance(WheelSpeeds(10.0, 5.0), 7)
-    a = lag_factor(1.0 / 500.0, level.robot.wheel_time_constant_s)
+    a = lag_factor(backend.dt, level.robot.wheel_time_constant_s)
     assert backend.state().wheels.left == pytest.approx(10.0 * (1.0 - (1.0 - a) ** 7))
     assert backend.state().wheels.right == pytest.approx(5.0 * (1.0 - (1.0 - a) ** 7))
+
+
+def per_point_recipe(
+    spec: RobotSpec, u: float, v: float, r: float, v_left: float, v_right: float
+) -> tuple[float, float, float]:
+    """The friction law written out contact by contact (force body frame, torque about
+    the CoM), from the geometric centre's twist, with the documented functions."""
+    layout = spec.contact_layout()
+    eps = spec.slip_epsilon_mps
+    fx = fy = tq = 0.0
+    for x, y, side, load in zip(layout.x_m, layout.y_m, layout.side, layout.loads_n,
+                                strict=True):
+        ux, uy = u - r * y, v + r * x
+        kx, ky = contact_friction(ux - (v_left if side == 0 else v_right), uy, load,
+                                  spec.mu_long, spec.mu_lat, eps)
+        kx += rolling_resistance(ux, load, spec.rolling_resistance, eps)
+        fx, fy = fx + kx, fy + ky
+        tq += (x - spec.com_offset_x_m) * ky - (y - spec.com_offset_y_m) * kx
+    return fx, fy, tq
 
 
 @pytest.mark.parametrize(
@@ -242,26 +296,35 @@ def test_wheel_loop_is_the_first_order_lag() -> None:
         {"contacts_per_track": 3, "mu_lat": 0.5, "mu_long": 0.7},
     ],
 )
-def test_fast_path_matches_the_per_point_recipe(robot: dict[str, Any]) -> None:
-    level = make_level(robot=robot)
+@pytest.mark.parametrize("hz", [50.0, 500.0])
+def test_steady_turn_feels_exactly_the_friction_law(robot: dict[str, Any], hz: float) -> None:
+    # In a steady turn the implicit step applies the law's own friction, at any step,
+    # and that friction is the centripetal force with no net torque.
+    level = validate_level(
+        {
+            "name": "test",
+            "start": {"x_m": 1.2, "y_m": 1.35},
+            "trajectory": {"kind": "line", "start_m": [0.0, 0.0]},
+            "arena": {"walls": False},
+            "robot": robot,
+            "timing": {"physics_hz": hz, "control_hz": 50.0},
+        }
+    )
     spec = level.robot
     backend = make(level)
-    command = WheelSpeeds(9.0, -2.0)
-    backend.advance(command, 137)
-    a = lag_factor(backend.dt, spec.wheel_time_constant_s)
-    for _ in range(5):
-        state = backend.state()
-        wl = state.wheels.left + a * (command.left - state.wheels.left)
-        wr = state.wheels.right + a * (command.right - state.wheels.right)
-        expected = backend._wrench(
-            state.twist.u,
-            state.twist.v,
-            state.twist.r,
-            spec.wheel_radius_m * wl,
-            spec.wheel_radius_m * wr,
-        )
-        backend.advance(command, 1)
-        assert backend.last_wrench == pytest.approx(expected, rel=1e-12, abs=1e-14)
+    command = WheelSpeeds(9.0, 3.0)
+    backend.advance(command, int(4 * hz))
+    state = backend.state()
+    expected = per_point_recipe(spec, *state.twist, spec.wheel_radius_m * state.wheels.left,
+                                spec.wheel_radius_m * state.wheels.right)
+    backend.advance(command, 1)
+    fx, fy, tq = backend.last_wrench
+    u, v, r = state.twist
+    vx_com = u - r * spec.com_offset_y_m  # the CoM's velocity along body x
+    assert (fx, fy, tq) == pytest.approx(expected, abs=1e-9)
+    # Centripetal m u r, to the O(r dt) of turning the velocity in finite steps.
+    assert fy == pytest.approx(spec.mass_kg * r * vx_com, rel=1e-3)
+    assert abs(tq) < 1e-9
 
 
 def test_twist_is_that_of_the_geometric_centre() -> None:
@@ -346,7 +409,9 @@ def test_bump_jolts_the_robot_off_its_path_and_it_carries_on() -> None:
     jolted = straight_run(level)
     lateral = max(abs(p.y - 1.0) for p in jolted)
     heading = max(abs(p.theta) for p in jolted)
-    assert 1e-4 < lateral < 0.01  # pushed off the path, a little
+    # Coulomb friction holds the track against the jolt (it stays below mu N), so the
+    # path moves only by the heading kick carried forward.
+    assert 1e-5 < lateral < 0.01
     assert 1e-4 < heading < 0.05
     assert max(abs(p.y - 1.0) for p in clear) == 0.0
     # It carries on: same speed afterwards, and it has passed the bump.

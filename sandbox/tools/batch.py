@@ -6,10 +6,11 @@ keep robots from colliding with each other (they may overlap freely, as runs of 
 same level with different seeds do), and each robot has its own copy of its level's
 movable rocks. Per physics step the state of every body is read with one
 ``pymunk.batch`` call, the friction of every robot's contacts is computed with numpy,
-vectorised over robots (and over contacts and bumps where the footprint is near a bump),
+vectorised over robots (a robot whose footprint is near a bump takes its own contacts),
 and the forces are written back with one call. The arithmetic is the physics backend's
-(the per-contact recipe of REFERENCES.md, step by step), so each robot follows the path
-a single-robot :class:`~sandbox.backends.physics.PhysicsBackend` run would, to round-off.
+own functions (``sandbox.backends.physics.friction``, written once for floats and for
+arrays), so each robot follows the path a single-robot
+:class:`~sandbox.backends.physics.PhysicsBackend` run would, bit for bit.
 
 Levels in one batch may differ in the robot (friction, mass, geometry, wheel loop), the
 start pose and the stones, but must share the arena, the physics rate and the number of
@@ -37,19 +38,23 @@ from sandbox.backends.physics import (
     COLLISION_ROBOT,
     COLLISION_ROCK,
     COLLISION_WALL,
-    Contact,
+    ContactTerms,
+    Layout,
+    StepSums,
     add_bump_sensor,
     add_robot,
     add_rock,
     add_walls,
     bumps_under_tracks,
-    check_stability,
-    contact_points,
+    contact_terms,
+    implicit_wrench,
     new_space,
     non_robot_shape,
+    robot_coefficients,
     robot_state,
     rock_poses,
-    track_wrench,
+    step_sums,
+    track_pivots,
 )
 from sandbox.sim.drive import lag_factor
 from sandbox.world.errors import LevelError
@@ -72,27 +77,15 @@ _WRITE = pmb.BodyFields.FORCE | pmb.BodyFields.TORQUE
 
 @dataclass(frozen=True, slots=True)
 class _Params:
-    """Per-robot constants, each an (R,) array (contact rows are (R, n))."""
+    """Per-robot constants, each an (R,) array; ``flat`` holds one contact per entry."""
 
-    c: FloatArray
-    cgx: FloatArray
-    cgy: FloatArray
-    mux: FloatArray
-    muy: FloatArray
-    eps: FloatArray
     eps2: FloatArray
-    inv_eps: FloatArray
-    f_r: FloatArray
-    rr_l: FloatArray
-    rr_r: FloatArray
-    arm_l: FloatArray
-    arm_r: FloatArray
     radius: FloatArray
     lag: FloatArray
     wmax: FloatArray
-    xs: FloatArray
-    nl: FloatArray
-    nr: FloatArray
+    mass: FloatArray
+    inertia: FloatArray
+    flat: list[ContactTerms]
 
 
 def _check_compatible(levels: Sequence[Level]) -> None:
@@ -119,8 +112,7 @@ class BatchPhysics:
             ``robot.contacts_per_track``).
 
     Raises:
-        LevelError: the levels are not compatible, or a robot's friction step would be
-            unstable (``sandbox.backends.physics.check_stability``).
+        LevelError: the levels are not compatible.
     """
 
     def __init__(self, levels: Sequence[Level]) -> None:
@@ -131,43 +123,38 @@ class BatchPhysics:
         self.n = len(levels)
         self.dt = 1.0 / levels[0].timing.physics_hz
         specs = [lv.robot for lv in levels]
-        for spec in specs:
-            check_stability(spec, self.dt)
-        n_rows = specs[0].contacts_per_track
 
         def col(values: Sequence[float]) -> FloatArray:
             return np.array(values, dtype=np.float64)
 
-        layouts = [s.contact_layout() for s in specs]
-        c = col([s.half_gauge_m for s in specs])
-        cgy = col([s.com_offset_y_m for s in specs])
+        layouts = [Layout(s) for s in specs]
+        # Each robot's flat-ground contacts, exactly as its physics backend builds them,
+        # regrouped contact by contact into arrays over robots.
+        flats = [contact_terms(s, lay, *robot_coefficients(s, len(lay.loads)))
+                 for s, lay in zip(specs, layouts, strict=True)]
+        flat = [
+            ContactTerms(
+                col([f[k].a for f in flats]), col([f[k].b for f in flats]), flats[0][k].side,
+                col([f[k].n_mu_long for f in flats]), col([f[k].n_mu_lat for f in flats]),
+                col([f[k].n_roll for f in flats]), col([f[k].push_x for f in flats]),
+                col([f[k].push_y for f in flats]),
+            )
+            for k in range(len(flats[0]))
+        ]
         eps = col([s.slip_epsilon_mps for s in specs])
-        f_r = col([s.rolling_resistance for s in specs])
-        load_left = col([math.fsum(float(f) for f in lay.loads_n[:n_rows]) for lay in layouts])
-        load_right = col([math.fsum(float(f) for f in lay.loads_n[n_rows:]) for lay in layouts])
         self._p = _Params(
-            c=c,
-            cgx=col([s.com_offset_x_m for s in specs]),
-            cgy=cgy,
-            mux=col([s.mu_long for s in specs]),
-            muy=col([s.mu_lat for s in specs]),
-            eps=eps,
             eps2=eps * eps,
-            inv_eps=1.0 / eps,
-            f_r=f_r,
-            rr_l=f_r * load_left,
-            rr_r=f_r * load_right,
-            arm_l=c - cgy,
-            arm_r=c + cgy,
             radius=col([s.wheel_radius_m for s in specs]),
             lag=col([lag_factor(self.dt, s.wheel_time_constant_s) for s in specs]),
             wmax=col([s.max_wheel_speed_radps for s in specs]),
-            xs=np.array([lay.x_m[:n_rows] for lay in layouts], dtype=np.float64),
-            nl=np.array([lay.loads_n[:n_rows] for lay in layouts], dtype=np.float64),
-            nr=np.array([lay.loads_n[n_rows:] for lay in layouts], dtype=np.float64),
+            mass=col([s.mass_kg for s in specs]),
+            inertia=col([s.moment_of_inertia for s in specs]),
+            flat=flat,
         )
         self._specs = specs
-        self._contacts: list[list[Contact]] = [contact_points(s) for s in specs]
+        self._layouts = layouts
+        self._coefficients = [robot_coefficients(s, len(lay.loads))
+                              for s, lay in zip(specs, layouts, strict=True)]
         self._bumps = [[s for s in lv.stones if isinstance(s, Bump)] for lv in levels]
 
         self._rock_specs = [[s for s in lv.stones if isinstance(s, Rock)] for lv in levels]
@@ -245,18 +232,15 @@ class BatchPhysics:
         cmd_r = np.minimum(p.wmax, np.maximum(-p.wmax, cmd_r))
 
         n, dt = self.n, self.dt
-        lag, radius, c = p.lag, p.radius, p.c
-        cgx, cgy, mux, muy = p.cgx, p.cgy, p.mux, p.muy
-        eps2, inv_eps, rr_l, rr_r = p.eps2, p.inv_eps, p.rr_l, p.rr_r
-        arm_l, arm_r = p.arm_l, p.arm_r
-        rows = [(p.xs[:, k], p.nl[:, k], p.nr[:, k]) for k in range(p.xs.shape[1])]
+        lag, radius, eps2, mass, inertia = p.lag, p.radius, p.eps2, p.mass, p.inertia
+        flat = p.flat
         space, step = self._space, self._space.step
         read = self._read
         out, out_buf = self._out, self._out_buf
         touching, on_bumps = self._touching, self._on_bumps
-        specs, contacts, bumps, bodies = self._specs, self._contacts, self._bumps, self._bodies
+        specs, bumps, bodies = self._specs, self._bumps, self._bodies
+        layouts, coefficients = self._layouts, self._coefficients
         zeros = np.zeros(self.n)
-        sqrt, cos, sin = np.sqrt, np.cos, np.sin
         wl, wr = self._wl, self._wr
         contact_steps = self._contact_steps
 
@@ -267,36 +251,15 @@ class BatchPhysics:
             pmb.get_space_bodies(space, _READ, read)
             snap = np.frombuffer(read.float_buf(), dtype=np.float64).reshape(-1, 6)[:n]
             angle, vwx, vwy, w = snap[:, 0], snap[:, 3], snap[:, 4], snap[:, 5]
-            co, si = cos(angle), sin(angle)
-            vx = co * vwx + si * vwy + w * cgy
-            vy = co * vwy - si * vwx - w * cgx
-            ul = vx - w * c
-            ur = vx + w * c
+            co, si = _cos(angle), _sin(angle)
+            vx = co * vwx + si * vwy
+            vy = co * vwy - si * vwx
             vl, vr = radius * wl, radius * wr
-            sxl = ul - vl
-            sxr = ur - vr
-            al = sxl * sxl + eps2
-            ar = sxr * sxr + eps2
-            gl = gr = hy = hm = zeros  # 0 + x is x: the same sums as the physics backend
-            for xk, nlk, nrk in rows:
-                sy = vy + w * xk
-                q = sy * sy
-                g = nlk / sqrt(al + q)
-                h = nrk / sqrt(ar + q)
-                gl = gl + g
-                gr = gr + h
-                g = (g + h) * sy
-                hy = hy + g
-                hm = hm + g * xk
-            t = _tanh(np.concatenate([ul * inv_eps, ur * inv_eps]))
-            fl = -mux * sxl * gl - rr_l * t[:n]
-            fr = -mux * sxr * gr - rr_r * t[n:]
-            fx = fl + fr
-            fy = -muy * hy
-            tq = -muy * hm - cgx * fy - arm_l * fl + arm_r * fr
+            sums = step_sums(vx, vy, w, vl, vr, eps2, flat, np.sqrt, zeros)
             if on_bumps:
                 # A robot whose footprint overlaps a bump (pymunk's sensor test, as in the
-                # physics backend) takes the physics backend's own point-by-point form.
+                # physics backend) takes its own contacts, pivots included.
+                columns = [np.array(v, dtype=np.float64) for v in sums]
                 for i in sorted(on_bumps):
                     body = bodies[i]
                     rotation = body.rotation_vector  # as the physics backend reads it
@@ -304,10 +267,20 @@ class BatchPhysics:
                         specs[i], [bumps[i][j] for j in on_bumps[i]], body.position, rotation
                     )
                     if near:
-                        fx[i], fy[i], tq[i] = track_wrench(
-                            specs[i], contacts[i], float(vx[i]), float(vy[i]), float(w[i]),
-                            float(vl[i]), float(vr[i]), near, body.position, rotation,
-                        )
+                        pivots = track_pivots(specs[i], near, body.position, rotation,
+                                              layouts[i].side_loads)
+                        terms = contact_terms(specs[i], layouts[i], *coefficients[i], pivots)
+                        one = step_sums(float(vx[i]), float(vy[i]), float(w[i]), float(vl[i]),
+                                        float(vr[i]), float(eps2[i]), terms, math.sqrt, 0.0)
+                        for column, value in zip(columns, one, strict=True):
+                            column[i] = value
+                sums = StepSums(*columns)
+            wdt = w * dt
+            ct, st = _cos(wdt), _sin(wdt)
+            fx, fy, tq = implicit_wrench(
+                sums, mass, inertia, dt, (ct * vx + st * vy) - vx, (ct * vy - st * vx) - vy
+            )
+            co, si = co * ct - si * st, si * ct + co * st
             out[:n, 0] = co * fx - si * fy
             out[:n, 1] = si * fx + co * fy
             out[:n, 2] = tq
@@ -453,14 +426,17 @@ class BatchPhysics:
         self._on_bumps = on_bumps
 
 
-def _tanh(x: FloatArray) -> FloatArray:
-    """``tanh`` element by element with the C library's ``math.tanh``, as the physics backend.
+def _cos(x: FloatArray) -> FloatArray:
+    """``cos`` element by element with the C library's ``math.cos``, as pymunk computes it.
 
-    numpy's own SIMD ``tanh`` differs from it in the last bit for about a third of the
-    arguments; a robot pressed flat against a wall turns such a difference into a
-    visible one, so the batch uses the very same function.
+    numpy's SIMD versions may differ from it in the last bit.
     """
-    return np.fromiter(map(math.tanh, x.ravel().tolist()), np.float64, x.size).reshape(x.shape)
+    return np.fromiter(map(math.cos, x.tolist()), np.float64, x.size)
+
+
+def _sin(x: FloatArray) -> FloatArray:
+    """``sin`` element by element with ``math.sin`` (see :func:`_cos`)."""
+    return np.fromiter(map(math.sin, x.tolist()), np.float64, x.size)
 
 
 class RobotView:

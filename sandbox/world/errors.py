@@ -24,6 +24,18 @@ class LevelError(SandboxError):
         super().__init__(f"{where}: {problem}")
 
 
+class FieldCheckError(ValueError):
+    """A cross-field check of a level model failed at ``key``.
+
+    ``key`` is a dotted path relative to the model; the level loader reports it as that
+    key's ``LevelError``.
+    """
+
+    def __init__(self, key: str, problem: str) -> None:
+        super().__init__(problem)
+        self.key = key
+
+
 class UnknownNameError(SandboxError, KeyError):
     """A registry was asked for a name it does not know."""
 

@@ -18,20 +18,12 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from sandbox.sensing.vision.spec import CameraSpec
-from sandbox.world.errors import LevelError
+from sandbox.world.errors import FieldCheckError, LevelError
 from sandbox.world.robot import RobotSpec
 
 SCHEMA_VERSION = 1
 
 Point = tuple[float, float]
-
-
-class FieldCheckError(ValueError):
-    """A cross-field check failed at ``key`` (a dotted path relative to the model)."""
-
-    def __init__(self, key: str, problem: str) -> None:
-        super().__init__(problem)
-        self.key = key
 
 
 class _Model(BaseModel):
@@ -142,7 +134,7 @@ class Timing(_Model):
     """Fixed-step, multi-rate timing."""
 
     duration_s: float = Field(30.0, gt=0, description="Run length [s].")
-    physics_hz: float = Field(500.0, gt=0, description="Physics step rate [Hz].")
+    physics_hz: float = Field(250.0, gt=0, description="Physics step rate [Hz].")
     control_hz: float = Field(50.0, gt=0, description="Controller rate [Hz].")
 
     @model_validator(mode="after")

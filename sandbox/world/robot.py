@@ -11,12 +11,13 @@ also what the overhead camera sees). The centre of mass may sit at an offset fro
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from sandbox.world.errors import FieldCheckError
 
 GRAVITY = 9.81
 """Gravitational acceleration [m/s^2]."""
@@ -63,11 +64,11 @@ class RobotSpec(BaseModel):
         0.03, ge=0, description="Rolling resistance coefficient f_r of a track. Assumption."
     )
     slip_epsilon_mps: float = Field(
-        0.015,
+        0.0002,
         gt=0,
         description=(
-            "Slip speed v_eps that regularises Coulomb friction [m/s]; stability of the "
-            "explicit step needs roughly v_eps >= mu g dt / 2."
+            "Slip speed v_eps that regularises Coulomb friction [m/s]: below it friction "
+            "is proportional to slip, above it Coulomb. Any value > 0 is stable."
         ),
     )
     max_wheel_speed_radps: float = Field(
@@ -94,11 +95,24 @@ class RobotSpec(BaseModel):
                 f"track_contact_length_m ({self.track_contact_length_m}) must not exceed "
                 f"length_m ({self.length_m})"
             )
-        contacts = self.contact_layout()
-        if np.any(contacts.loads_n < 0.0):
-            raise ValueError(
-                "the centre of mass lies outside the tracks' support: "
-                f"offset ({self.com_offset_x_m}, {self.com_offset_y_m}) m"
+        n = self.contacts_per_track
+        reach = 0.5 * self.track_contact_length_m * (1.0 - 1.0 / n)
+        if abs(self.com_offset_y_m) >= self.half_gauge_m:
+            raise FieldCheckError(
+                "com_offset_y_m",
+                f"the centre of mass must lie between the tracks, |y| < "
+                f"{self.half_gauge_m:.4g} m, got {self.com_offset_y_m}",
+            )
+        if self.com_offset_x_m != 0.0 and abs(self.com_offset_x_m) >= reach:
+            why = (
+                "one contact per track cannot carry an x offset"
+                if n == 1
+                else f"the outermost contacts are at x = +-{reach:.4g} m"
+            )
+            raise FieldCheckError(
+                "com_offset_x_m",
+                f"the centre of mass lies outside the tracks' support ({why}); "
+                f"got {self.com_offset_x_m} m",
             )
         return self
 
@@ -121,9 +135,9 @@ class RobotSpec(BaseModel):
         """Contact points of both tracks and their normal loads from statics.
 
         Each track carries ``contacts_per_track`` points at the centres of equal segments
-        of its contact patch, at y = +c (left) and y = -c (right). The loads are the
-        linear pressure distribution that carries the weight and balances its moments
-        about the centre of mass: N_k = (m g / n) (1 + x_com x_k / <x^2> + y_com y_k / c^2).
+        of its contact patch, at y = +c (left) and y = -c (right). The loads carry the
+        weight and balance its moments about the centre of mass (:func:`support_loads`:
+        a linear pressure whose negative part lifts off).
         """
         n = self.contacts_per_track
         c = self.half_gauge_m
@@ -132,13 +146,8 @@ class RobotSpec(BaseModel):
         xs = np.concatenate([xs_track, xs_track])
         ys = np.concatenate([np.full(n, c), np.full(n, -c)])
         side = np.concatenate([np.zeros(n, dtype=np.int64), np.ones(n, dtype=np.int64)])
-        weight = self.mass_kg * GRAVITY
-        mean_x2 = float(np.mean(xs**2))
-        alpha = self.com_offset_x_m / mean_x2 if mean_x2 > 0.0 else 0.0
-        if mean_x2 == 0.0 and self.com_offset_x_m != 0.0:
-            alpha = math.inf
-        beta = self.com_offset_y_m / c**2
-        loads = weight / (2 * n) * (1.0 + alpha * xs + beta * ys)
+        loads = support_loads(xs, ys, self.mass_kg * GRAVITY, self.com_offset_x_m,
+                              self.com_offset_y_m)
         return ContactLayout(x_m=xs, y_m=ys, side=side, loads_n=loads)
 
 
@@ -157,6 +166,62 @@ class ContactLayout:
     y_m: NDArray[np.float64]
     side: NDArray[np.int64]
     loads_n: NDArray[np.float64]
+
+
+def support_loads(
+    xs: NDArray[np.float64], ys: NDArray[np.float64], weight: float, com_x: float, com_y: float
+) -> NDArray[np.float64]:
+    """Non-negative contact loads that carry ``weight`` with its centre at (com_x, com_y).
+
+    A rigid body on equal springs presses with a linear pressure, N_k = W (a + b x_k +
+    c y_k); where that would pull (N_k < 0) the contact lifts off and carries nothing.
+    (a, b, c) then minimise the convex function (1/2) sum_k max(0, phi_k . p)^2 - t . p
+    with phi_k = (1, x_k, y_k) and t = (1, com_x, com_y), whose gradient is the
+    equilibrium residual sum_k N_k phi_k / W - t; Newton's method with a backtracking
+    line search finds it in a few steps. Without lift-off this is the plain linear
+    distribution N_k = (W / K)(1 + com_x x_k / <x^2> + com_y y_k / <y^2>) for a layout
+    symmetric about the centre. A solution exists when the centre lies strictly inside
+    the convex hull of the contacts (``RobotSpec`` checks that first).
+
+    Args:
+        xs: contact x positions [m] (body frame, about the geometric centre).
+        ys: contact y positions [m].
+        weight: the weight m g [N].
+        com_x: centre of mass x [m].
+        com_y: centre of mass y [m].
+
+    Returns:
+        The loads [N], all >= 0, summing to ``weight`` with moments weight (com_x, com_y).
+
+    >>> loads = support_loads(np.array([-0.04, 0.0, 0.04]), np.zeros(3), 3.0, 0.03, 0.0)
+    >>> [round(float(v), 6) for v in loads]
+    [0.0, 0.75, 2.25]
+    """
+    phi = np.column_stack([np.ones_like(xs), xs, ys])
+    target = np.array([1.0, com_x, com_y])
+    # Drop the directions the layout cannot resist (one contact per track: no x).
+    keep = np.ptp(phi, axis=0) > 0.0
+    keep[0] = True
+    phi, target = phi[:, keep], target[keep]
+    p = np.linalg.solve(phi.T @ phi, target)  # the linear distribution, all contacts on
+
+    def objective(p: NDArray[np.float64]) -> float:
+        return float(0.5 * np.sum(np.maximum(phi @ p, 0.0) ** 2) - target @ p)
+
+    for _ in range(100):
+        pressure = np.maximum(phi @ p, 0.0)
+        residual = phi.T @ pressure - target
+        if float(np.max(np.abs(residual))) <= 1e-13:
+            break
+        on = phi @ p > 0.0
+        hessian = phi[on].T @ phi[on] + 1e-15 * np.eye(len(p))
+        step = np.linalg.solve(hessian, -residual)
+        t, f0 = 1.0, objective(p)
+        while objective(p + t * step) > f0 + 1e-4 * t * float(residual @ step) and t > 1e-12:
+            t *= 0.5
+        p = p + t * step
+    loads = weight * np.maximum(phi @ p, 0.0)
+    return np.asarray(loads * (weight / float(np.sum(loads))), dtype=np.float64)
 
 
 RP6 = RobotSpec()

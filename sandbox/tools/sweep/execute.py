@@ -89,7 +89,6 @@ def run_batch_jobs(jobs: Sequence[SweepJob]) -> list[dict[str, Any]]:
     The rows are those :func:`run_job` would give (the batch follows single-robot physics
     runs exactly); a job whose level fails its checks gets an error row, the rest run.
     """
-    from sandbox.backends.physics import check_stability
     from sandbox.sim.runner import write_outputs
     from sandbox.tools.batch import run_batch
 
@@ -100,7 +99,6 @@ def run_batch_jobs(jobs: Sequence[SweepJob]) -> list[dict[str, Any]]:
         try:
             level, overrides = job_level(job)
             _level_columns(row, level, overrides)
-            check_stability(level.robot, 1.0 / level.timing.physics_hz, job.level_file)
         except SandboxError as exc:
             row.update(passed=False, error=str(exc))
             rows.append(row)

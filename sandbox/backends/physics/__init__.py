@@ -1,0 +1,80 @@
+"""The physics backend: a pymunk rigid body pushed by the friction of its track contacts.
+
+The package is split by concept (``docs/physics.md`` explains each):
+
+- ``friction``: the per-contact friction law and the linearly implicit step;
+- ``contacts``: the track sample points, their loads and per-contact coefficients;
+- ``bumps``: how a track rides on a bump (lift, load shift, jolt);
+- ``space``: the pymunk space, the robot's body, walls, rocks and bump sensors;
+- ``backend``: :class:`PhysicsBackend`, the backend protocol over all of it.
+"""
+
+from __future__ import annotations
+
+from sandbox.backends.physics.backend import PhysicsBackend
+from sandbox.backends.physics.bumps import (
+    Pivot,
+    bump_height,
+    bump_slope,
+    bumps_under_tracks,
+    track_pivots,
+)
+from sandbox.backends.physics.contacts import Layout, contact_terms, robot_coefficients
+from sandbox.backends.physics.friction import (
+    ContactTerms,
+    StepSums,
+    contact_friction,
+    implicit_wrench,
+    rolling_resistance,
+    step_sums,
+)
+from sandbox.backends.physics.space import (
+    BUMPER_FRICTION,
+    COLLISION_BUMP,
+    COLLISION_ROBOT,
+    COLLISION_ROCK,
+    COLLISION_SLOP_M,
+    COLLISION_WALL,
+    WALL_THICKNESS_M,
+    add_bump_sensor,
+    add_robot,
+    add_rock,
+    add_walls,
+    new_space,
+    non_robot_shape,
+    robot_state,
+    rock_poses,
+)
+
+__all__ = [
+    "BUMPER_FRICTION",
+    "COLLISION_BUMP",
+    "COLLISION_ROBOT",
+    "COLLISION_ROCK",
+    "COLLISION_SLOP_M",
+    "COLLISION_WALL",
+    "WALL_THICKNESS_M",
+    "ContactTerms",
+    "Layout",
+    "PhysicsBackend",
+    "Pivot",
+    "StepSums",
+    "add_bump_sensor",
+    "add_robot",
+    "add_rock",
+    "add_walls",
+    "bump_height",
+    "bump_slope",
+    "bumps_under_tracks",
+    "contact_friction",
+    "contact_terms",
+    "implicit_wrench",
+    "new_space",
+    "non_robot_shape",
+    "robot_coefficients",
+    "robot_state",
+    "rock_poses",
+    "rolling_resistance",
+    "step_sums",
+    "track_pivots",
+]

@@ -1,0 +1,230 @@
+"""The ``physics`` backend: a pymunk rigid body pushed by the friction of its tracks.
+
+Every physics step: the wheel loop moves the belts towards the command, every contact's
+friction is summed at the body's velocity (``friction.step_sums``), the linearly implicit
+step turns it into one force and one torque (``friction.implicit_wrench``), and pymunk
+integrates them together with the walls and rocks (``docs/physics.md``).
+
+Nothing sets the robot's velocity: the sway, the ICR positions and the effective gauge
+emerge from the contact forces.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk
+
+from sandbox.backends import RobotState
+from sandbox.backends.physics.bumps import bumps_under_tracks, track_pivots
+from sandbox.backends.physics.contacts import Layout, contact_terms, robot_coefficients
+from sandbox.backends.physics.friction import ContactTerms, implicit_wrench, step_sums
+from sandbox.backends.physics.space import (
+    COLLISION_BUMP,
+    COLLISION_ROBOT,
+    COLLISION_ROCK,
+    COLLISION_WALL,
+    add_bump_sensor,
+    add_robot,
+    add_rock,
+    add_walls,
+    new_space,
+    non_robot_shape,
+    robot_state,
+    rock_poses,
+)
+from sandbox.sim.drive import lag_factor
+from sandbox.world.level import Bump, Level, Rock
+from sandbox.world.robot import RobotSpec
+from sandbox.world.types import Pose, WheelSpeeds
+
+
+class PhysicsBackend:
+    """A pymunk rigid body driven by per-contact track friction (the ``physics`` backend).
+
+    Args:
+        level: the level (robot, arena, stones, timing, start pose).
+        rng: the backend's random stream (unused: the model is deterministic).
+
+    """
+
+    def __init__(self, level: Level, rng: np.random.Generator) -> None:
+        self._level = level
+        self._rng = rng
+        spec = level.robot
+        self._spec = spec
+        self.dt = 1.0 / level.timing.physics_hz
+        self._lag = lag_factor(self.dt, spec.wheel_time_constant_s)
+        self._wheel_max = spec.max_wheel_speed_radps
+        self._layout = Layout(spec)
+        self._coefficients = robot_coefficients(spec, len(self._layout.loads))
+        self._flat = contact_terms(spec, self._layout, *self._coefficients)
+        self._bumps = [s for s in level.stones if isinstance(s, Bump)]
+        self._rock_specs = [s for s in level.stones if isinstance(s, Rock)]
+        self._last_wrench = (0.0, 0.0, 0.0)
+        self.reset(Pose(*level.start_pose_rad))
+
+    # ------------------------------------------------------------------ protocol
+
+    @property
+    def physics_steps(self) -> int:
+        """Physics steps since the last reset."""
+        return self._steps
+
+    @property
+    def contacts(self) -> int:
+        """Physics steps since the last reset during which the robot touched a wall or rock."""
+        return self._contact_steps
+
+    def reset(self, pose: Pose) -> None:
+        """Place the robot at rest at ``pose``, wheels stopped, time zero.
+
+        The whole pymunk space is rebuilt (rocks return to their start), so that a run
+        after a reset repeats bit for bit.
+        """
+        self._build_space(pose)
+        self._wl = self._wr = 0.0
+        self._steps = 0
+        self._contact_steps = 0
+        self._last_wrench = (0.0, 0.0, 0.0)
+
+    def advance(self, command: WheelSpeeds, steps: int) -> None:
+        """Hold ``command`` [rad/s] for ``steps`` physics steps.
+
+        Per step: the wheel loop W += a (W_cmd - W) (``sandbox.sim.drive.lag_factor``), the
+        friction of every contact at the body's velocity, the implicit step's force and
+        torque, ``space.step``.
+        """
+        if steps <= 0:
+            return
+        wmax = self._wheel_max
+        cmd_l, cmd_r = float(command.left), float(command.right)
+        if not (math.isfinite(cmd_l) and math.isfinite(cmd_r)):
+            raise ValueError(f"wheel speed command must be finite, got {command}")
+        cmd_l = min(wmax, max(-wmax, cmd_l))
+        cmd_r = min(wmax, max(-wmax, cmd_r))
+
+        spec = self._spec
+        lag, dt = self._lag, self.dt
+        radius = spec.wheel_radius_m
+        mass, inertia = spec.mass_kg, spec.moment_of_inertia
+        eps2 = spec.slip_epsilon_mps * spec.slip_epsilon_mps
+        body, step = self._body, self._space.step
+        on_bumps, touching = self._on_bumps, self._touching
+        sqrt, cos, sin = math.sqrt, math.cos, math.sin
+        wl, wr = self._wl, self._wr
+        contact_steps = self._contact_steps
+        fx = fy = tq = 0.0
+
+        for _ in range(steps):
+            wl += lag * (cmd_l - wl)
+            wr += lag * (cmd_r - wr)
+            vwx, vwy = body.velocity
+            w = body.angular_velocity
+            co, si = body.rotation_vector
+            # Body-frame velocity of the centre of mass.
+            vx = co * vwx + si * vwy
+            vy = co * vwy - si * vwx
+            terms = self._terms(body, (co, si)) if on_bumps else self._flat
+            sums = step_sums(vx, vy, w, radius * wl, radius * wr, eps2, terms, sqrt, 0.0)
+            # The step is taken in the frame the body has at its end (turned by r dt).
+            ct, st = cos(w * dt), sin(w * dt)
+            fx, fy, tq = implicit_wrench(
+                sums, mass, inertia, dt, (ct * vx + st * vy) - vx, (ct * vy - st * vx) - vy
+            )
+            co, si = co * ct - si * st, si * ct + co * st
+            body.force = (co * fx - si * fy, si * fx + co * fy)
+            body.torque = tq
+            step(dt)
+            if touching:
+                contact_steps += 1
+
+        self._wl, self._wr = wl, wr
+        self._steps += steps
+        self._contact_steps = contact_steps
+        self._last_wrench = (fx, fy, tq)
+
+    def state(self) -> RobotState:
+        """Return the current true state; the twist is that of the geometric centre."""
+        return robot_state(self._body, self._spec, self._steps * self.dt,
+                           WheelSpeeds(self._wl, self._wr))
+
+    def rock_poses(self) -> list[Pose]:
+        """Return the rocks' current poses, in the order of the level's stone list."""
+        return rock_poses(self._rock_specs, self._rock_bodies)
+
+    # ------------------------------------------------------------------ extras
+
+    @property
+    def spec(self) -> RobotSpec:
+        """The robot."""
+        return self._spec
+
+    @property
+    def last_wrench(self) -> tuple[float, float, float]:
+        """Force (f_x, f_y) [N] (body frame) and torque [N m] the last step applied.
+
+        The torque is about the centre of mass; it is the implicit step's wrench
+        M (q+ - q) / dt, which equals the contacts' friction at a steady state.
+        """
+        return self._last_wrench
+
+    def contact_terms(self) -> list[ContactTerms]:
+        """The contacts the friction sums over at the body's current pose."""
+        body = self._body
+        return self._terms(body, body.rotation_vector) if self._on_bumps else self._flat
+
+    def _terms(self, body: pymunk.Body, rotation: tuple[float, float]) -> list[ContactTerms]:
+        """The contacts while the footprint overlaps bumps (pivots where a track rests)."""
+        near = bumps_under_tracks(
+            self._spec, [self._bumps[i] for i in self._on_bumps], body.position, rotation
+        )
+        if not near:
+            return self._flat
+        pivots = track_pivots(self._spec, near, body.position, rotation,
+                              self._layout.side_loads)
+        return contact_terms(self._spec, self._layout, *self._coefficients, pivots)
+
+    def _build_space(self, pose: Pose) -> None:
+        space = new_space()
+        body, _shape = add_robot(space, self._spec, pose)
+        add_walls(space, self._level.arena)
+
+        rock_bodies: list[pymunk.Body | None] = []
+        bump_index: dict[pymunk.Shape, int] = {}
+        for stone in self._level.stones:
+            if isinstance(stone, Rock):
+                rock_bodies.append(add_rock(space, stone)[0])
+            else:
+                bump_index[add_bump_sensor(space, stone)] = len(bump_index)  # into self._bumps
+
+        # Closures over this space's own lists: a discarded space that reports its last
+        # separations while being freed cannot touch the next space's bookkeeping.
+        touching: list[pymunk.Shape] = []
+        on_bumps: list[int] = []
+
+        def touch_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+            touching.append(non_robot_shape(arbiter))
+
+        def touch_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+            shape = non_robot_shape(arbiter)
+            if shape in touching:
+                touching.remove(shape)
+
+        def bump_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+            on_bumps.append(bump_index[non_robot_shape(arbiter)])
+
+        def bump_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+            index = bump_index.get(non_robot_shape(arbiter))
+            if index in on_bumps:
+                on_bumps.remove(index)
+
+        for kind in (COLLISION_WALL, COLLISION_ROCK):
+            space.on_collision(COLLISION_ROBOT, kind, begin=touch_begin, separate=touch_separate)
+        space.on_collision(COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin,
+                           separate=bump_separate)
+
+        self._space, self._body = space, body
+        self._rock_bodies = rock_bodies
+        self._touching, self._on_bumps = touching, on_bumps
