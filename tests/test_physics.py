@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -166,7 +167,7 @@ def test_a_sliding_contact_never_reverses_its_slip() -> None:
     for _ in range(20):
         backend.advance(WheelSpeeds(0.0, 0.0), 1)
         speeds.append(backend.state().twist.u)
-    assert all(0.0 <= b <= a for a, b in zip(speeds, speeds[1:], strict=False))
+    assert all(0.0 <= b <= a for a, b in itertools.pairwise(speeds))
     # The first step is the formula's (rho = s here), and the slip then collapses.
     c = 0.8 * GRAVITY / 50.0
     assert speeds[1] == pytest.approx(0.2 * 0.2 / (0.2 + c), rel=1e-6)
@@ -319,7 +320,7 @@ def test_steady_turn_feels_exactly_the_friction_law(robot: dict[str, Any], hz: f
                                 spec.wheel_radius_m * state.wheels.right)
     backend.advance(command, 1)
     fx, fy, tq = backend.last_wrench
-    u, v, r = state.twist
+    u, _v, r = state.twist
     vx_com = u - r * spec.com_offset_y_m  # the CoM's velocity along body x
     assert (fx, fy, tq) == pytest.approx(expected, abs=1e-9)
     # Centripetal m u r, to the O(r dt) of turning the velocity in finite steps.
