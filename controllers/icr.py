@@ -29,8 +29,9 @@ and changes what it is applied to and how its output reaches the wheels:
    figure-eight's changing curvature) and adds nothing on constant commands.
 
 The ICRs come from ``skidsteer identify`` (:func:`sandbox.tools.identify.identify_icr`) run on
-the robot's spec at reset, unless the parameters give them; the identification is
-deterministic, and its result is memoised per spec.
+the robot's spec at the first control step, at the reference's speed and turn rate (the
+regime of the level), unless the parameters give them; the identification is
+deterministic, and its result is memoised per spec and regime.
 """
 
 from __future__ import annotations
@@ -48,12 +49,24 @@ from sandbox.world.types import Observation, TrackingError, WheelSpeeds, wrap_an
 
 
 @functools.lru_cache(maxsize=16)
-def identified_icr(spec: RobotSpec) -> tuple[float, float, float]:
-    """(y_ICRl, y_ICRr, x_ICRv) [m] of ``spec`` from the physics backend (memoised)."""
-    from sandbox.tools.identify import identify_icr
+def identified_icr(
+    spec: RobotSpec, speed_mps: float = 0.0, rate_radps: float = 0.0
+) -> tuple[float, float, float]:
+    """(y_ICRl, y_ICRr, x_ICRv) [m] of ``spec`` from the physics backend (memoised).
+
+    Fitted from a left and a right turn at surge ``speed_mps`` [m/s] and yaw rate
+    ``rate_radps`` [rad/s], the regime the controller is about to run in; a zero speed
+    means the top belt speed, a zero rate turns of 0.5 m and 1 m radius.
+    """
+    from sandbox.tools.identify import identify_icr, speed_manoeuvres, turn_wheels
     from sandbox.world.level import default_level
 
-    fit = identify_icr(default_level(robot=spec))
+    speed = speed_mps if speed_mps > 0.0 else spec.max_track_speed_mps
+    if rate_radps > 0.0:
+        speeds = [turn_wheels(spec, speed, rate_radps), turn_wheels(spec, speed, -rate_radps)]
+    else:
+        speeds = speed_manoeuvres(spec, speed)
+    fit = identify_icr(default_level(robot=spec), speeds)
     return fit.y_icr_left_m, fit.y_icr_right_m, fit.x_icr_v_m
 
 
@@ -86,7 +99,8 @@ class IcrSmc:
         self.params = params or IcrSmc.Params()
         gains = self.params.model_dump(include=set(Smc1Gains.model_fields))
         self._law = Smc1(Smc1.Params(**gains))
-        self._icr = (0.0, 0.0, 0.0)
+        self._spec = RobotSpec()
+        self._icr: tuple[float, float, float] | None = None
         self._radius = 1.0
         self._tau = 0.0
         self._max_w = math.inf
@@ -94,30 +108,42 @@ class IcrSmc:
         self._integral = 0.0
 
     def reset(self, spec: RobotSpec, rng: np.random.Generator) -> None:
-        """Find the robot's ICRs (identified unless given) and forget the last command."""
-        p = self.params
-        if None in (p.y_icr_left_m, p.y_icr_right_m, p.x_icr_v_m):
-            found = identified_icr(spec)
-        else:
-            found = (0.0, 0.0, 0.0)
-        self._icr = (
-            p.y_icr_left_m if p.y_icr_left_m is not None else found[0],
-            p.y_icr_right_m if p.y_icr_right_m is not None else found[1],
-            p.x_icr_v_m if p.x_icr_v_m is not None else found[2],
-        )
+        """Forget the ICRs and the last command; unset ICRs are identified at the first step."""
+        self._spec = spec
+        self._icr = None
         self._radius = spec.wheel_radius_m
         self._tau = spec.wheel_time_constant_s
         self._max_w = spec.max_wheel_speed_radps
         self._previous = None
         self._integral = 0.0
 
+    def _find_icr(self, obs: Observation) -> tuple[float, float, float]:
+        """The ICRs: the parameters', else identified at the reference's speed and turn rate.
+
+        The first reference sample tells the regime the level runs in (its surge and yaw
+        rate), so the fit is made there rather than at the top wheel speed.
+        """
+        p = self.params
+        if None in (p.y_icr_left_m, p.y_icr_right_m, p.x_icr_v_m):
+            ref = obs.reference
+            found = identified_icr(self._spec, round(ref.u_d, 4), round(abs(ref.r_d), 4))
+        else:
+            found = (0.0, 0.0, 0.0)
+        return (
+            p.y_icr_left_m if p.y_icr_left_m is not None else found[0],
+            p.y_icr_right_m if p.y_icr_right_m is not None else found[1],
+            p.x_icr_v_m if p.x_icr_v_m is not None else found[2],
+        )
+
     @property
-    def icr(self) -> tuple[float, float, float]:
-        """(y_ICRl, y_ICRr, x_ICRv) in use [m]."""
+    def icr(self) -> tuple[float, float, float] | None:
+        """(y_ICRl, y_ICRr, x_ICRv) in use [m]; None until the first step after a reset."""
         return self._icr
 
     def control(self, obs: Observation) -> WheelSpeeds:
         """Exact first-strategy law on the unicycle point, ICR mapping, lag lead."""
+        if self._icr is None:
+            self._icr = self._find_icr(obs)
         y_left, y_right, x_v = self._icr
         p = self.params
         pose, ref = obs.pose, obs.reference

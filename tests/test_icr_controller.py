@@ -54,8 +54,13 @@ def test_uses_the_identified_icrs_by_default() -> None:
     ctrl = make_controller("icr-smc")
     assert isinstance(ctrl, IcrSmc)
     ctrl.reset(RP6, np.random.default_rng(0))
+    assert ctrl.icr is None  # identified where the level runs: at the first step
+    obs = circle_obs(0.0, Pose(0.0, 0.0, 0.0))
+    ctrl.control(obs)
+    assert ctrl.icr is not None
     y_left, y_right, x_v = ctrl.icr
-    assert (y_left, y_right, x_v) == identified_icr(RP6)
+    ref = obs.reference
+    assert (y_left, y_right, x_v) == identified_icr(RP6, round(ref.u_d, 4), round(abs(ref.r_d), 4))
     assert y_left > RP6.half_gauge_m and y_right < -RP6.half_gauge_m  # outside the tracks
 
 

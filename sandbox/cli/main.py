@@ -100,12 +100,17 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 def cmd_identify(args: argparse.Namespace) -> int:
     """``skidsteer identify``."""
-    from sandbox.tools.identify import identify_icr
+    from sandbox.tools.identify import icr_map, identify_icr
 
     level = _level_or_default(args.level, args.set or [])
-    fit = identify_icr(level)
+    try:
+        fit = identify_icr(level, speed_mps=args.speed)
+    except ValueError as exc:
+        raise SandboxError(f"--speed: {exc}") from None
     data = fit.to_json()
+    data["fitted_at"] = "reference" if args.speed is None else f"{args.speed} m/s"
     if args.json:
+        data["map"] = icr_map(level)
         print(json.dumps(data, indent=2))
     else:
         d = level.robot.track_gauge_m
@@ -269,7 +274,11 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("level", nargs="?", help="a level file or name (default: the RP6)")
     ident.add_argument("--set", action="append", metavar="KEY=VALUE",
                        help="override a level field, e.g. robot.mu_lat=1.2")
-    ident.add_argument("--json", action="store_true", help="print JSON")
+    ident.add_argument("--speed", type=float, metavar="M_PER_S",
+                       help="fit at this belt speed [m/s] (default: the level's reference "
+                       "speeds and turn rates)")
+    ident.add_argument("--json", action="store_true",
+                       help="print JSON, with the ICRs over a grid of speeds and turn radii")
     ident.set_defaults(func=cmd_identify)
 
     cal = sub.add_parser(

@@ -45,20 +45,20 @@ from sandbox.backends.physics import (
     add_robot,
     add_rock,
     add_walls,
-    bumps_under_tracks,
     contact_terms,
     implicit_wrench,
     new_space,
     non_robot_shape,
+    pose_terms,
     robot_coefficients,
     robot_state,
     rock_poses,
     step_sums,
-    track_pivots,
 )
 from sandbox.sim.drive import lag_factor
 from sandbox.world.errors import LevelError
 from sandbox.world.level import Bump, Level, Rock
+from sandbox.world.terrain import TerrainMap
 from sandbox.world.types import Pose, WheelSpeeds
 
 if TYPE_CHECKING:
@@ -156,6 +156,7 @@ class BatchPhysics:
         self._coefficients = [robot_coefficients(s, len(lay.loads))
                               for s, lay in zip(specs, layouts, strict=True)]
         self._bumps = [[s for s in lv.stones if isinstance(s, Bump)] for lv in levels]
+        self._terrains = [TerrainMap.from_level(lv) for lv in levels]
 
         self._rock_specs = [[s for s in lv.stones if isinstance(s, Rock)] for lv in levels]
         self._read = pmb.Buffer()
@@ -240,6 +241,8 @@ class BatchPhysics:
         touching, on_bumps = self._touching, self._on_bumps
         specs, bumps, bodies = self._specs, self._bumps, self._bodies
         layouts, coefficients = self._layouts, self._coefficients
+        terrains = self._terrains
+        terrain = {i for i, t in enumerate(terrains) if not t.empty}
         zeros = np.zeros(self.n)
         wl, wr = self._wl, self._wr
         contact_steps = self._contact_steps
@@ -256,24 +259,21 @@ class BatchPhysics:
             vy = co * vwy - si * vwx
             vl, vr = radius * wl, radius * wr
             sums = step_sums(vx, vy, w, vl, vr, eps2, flat, np.sqrt, zeros)
-            if on_bumps:
+            own = sorted(set(on_bumps) | terrain) if on_bumps else sorted(terrain)
+            if own:
                 # A robot whose footprint overlaps a bump (pymunk's sensor test, as in the
-                # physics backend) takes its own contacts, pivots included.
+                # physics backend) or whose level has terrain patches takes its own
+                # contacts, as its physics backend builds them.
                 columns = [np.array(v, dtype=np.float64) for v in sums]
-                for i in sorted(on_bumps):
+                for i in own:
                     body = bodies[i]
-                    rotation = body.rotation_vector  # as the physics backend reads it
-                    near = bumps_under_tracks(
-                        specs[i], [bumps[i][j] for j in on_bumps[i]], body.position, rotation
-                    )
-                    if near:
-                        pivots = track_pivots(specs[i], near, body.position, rotation,
-                                              layouts[i].side_loads)
-                        terms = contact_terms(specs[i], layouts[i], *coefficients[i], pivots)
-                        one = step_sums(float(vx[i]), float(vy[i]), float(w[i]), float(vl[i]),
-                                        float(vr[i]), float(eps2[i]), terms, math.sqrt, 0.0)
-                        for column, value in zip(columns, one, strict=True):
-                            column[i] = value
+                    terms = pose_terms(specs[i], layouts[i], terrains[i], coefficients[i],
+                                       [bumps[i][j] for j in on_bumps.get(i, ())],
+                                       body.position, body.rotation_vector)
+                    one = step_sums(float(vx[i]), float(vy[i]), float(w[i]), float(vl[i]),
+                                    float(vr[i]), float(eps2[i]), terms, math.sqrt, 0.0)
+                    for column, value in zip(columns, one, strict=True):
+                        column[i] = value
                 sums = StepSums(*columns)
             wdt = w * dt
             ct, st = _cos(wdt), _sin(wdt)

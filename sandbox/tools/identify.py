@@ -2,8 +2,8 @@
 
 Martínez et al. 2005 (IJRR 24(10)) and Mandow et al. 2007 (IROS) describe a skid-steer
 robot by three instantaneous centres of rotation: those of the left and right tracks,
-at y_ICRl > 0 > y_ICRr, and that of the body, at x_ICRv. In the frame of ERRATA section
-4 (body x forward, y left):
+at y_ICRl > 0 > y_ICRr, and that of the body, at x_ICRv. In the body frame (x forward,
+y left):
 
     r = (V_r - V_l) / (y_ICRl - y_ICRr)
     u = (V_r y_ICRl - V_l y_ICRr) / (y_ICRl - y_ICRr)
@@ -18,8 +18,13 @@ which gives per manoeuvre i
     r_i y_ICRl = u_i - V_l,i,   r_i y_ICRr = u_i - V_r,i,   -r_i x_ICRv = v_i,
 
 three decoupled linear least-squares problems (a straight run, r = 0, carries no
-information about them). The effective-gauge factor is chi = (y_ICRl - y_ICRr) / d
-(REFERENCES.md, "ICR kinematics").
+information about them). The effective-gauge factor is chi = (y_ICRl - y_ICRr) / d.
+
+The ICRs of a real track move with speed and turn radius (inertia loads the tracks
+sideways in a fast turn), so the fit is made where the robot will run: by default at the
+speeds and turn rates of the level's reference (:func:`reference_manoeuvres`), or at a
+chosen belt speed (:func:`speed_manoeuvres`); :func:`icr_map` reports how far they move
+over a grid of speeds and turn radii (``docs/physics.md``, "What emerges").
 """
 
 from __future__ import annotations
@@ -34,9 +39,20 @@ from numpy.typing import NDArray
 
 from sandbox.backends.physics import PhysicsBackend
 from sandbox.world.level import Arena, Level, StartPose
+from sandbox.world.robot import RobotSpec
+from sandbox.world.trajectories import make_trajectory
 from sandbox.world.types import Pose, WheelSpeeds
 
-DEFAULT_SPEED_FRACTIONS: tuple[tuple[float, float], ...] = (
+MAP_SPEEDS_MPS = (0.05, 0.1, 0.2)
+"""Speeds of the ICR map (:func:`icr_map`) [m/s]."""
+
+MAP_RADII_M = (0.2, 0.5, 1.0, 2.0)
+"""Turn radii of the ICR map [m]."""
+
+FALLBACK_RADII_M = (0.5, 1.0)
+"""Turn radii used where the reference does not turn (a straight line) [m]."""
+
+TOP_SPEED_FRACTIONS: tuple[tuple[float, float], ...] = (
     (1.0, 0.0),
     (0.0, 1.0),
     (0.8, -0.4),
@@ -48,8 +64,8 @@ DEFAULT_SPEED_FRACTIONS: tuple[tuple[float, float], ...] = (
     (1.0, 0.2),
     (0.2, 1.0),
 )
-"""Default manoeuvres as fractions of W_max (left, right): one track braked, one track
-reversing, spinning in place, and moderate radii, each mirrored."""
+"""Manoeuvres near the top speed, as fractions of W_max (left, right): one track
+braked, one track reversing, spinning in place, and moderate radii, each mirrored."""
 
 OPEN_FLOOR_M = 200.0
 """Side of the open floor the manoeuvres are driven on [m]."""
@@ -244,7 +260,67 @@ def _rms(values: NDArray[np.float64]) -> float:
     return float(np.sqrt(np.mean(values**2)))
 
 
-def identify_icr(level: Level, speeds: Sequence[tuple[float, float]] | None = None) -> IcrFit:
+def turn_wheels(spec: RobotSpec, speed_mps: float, rate_radps: float) -> tuple[float, float]:
+    """Wheel speeds [rad/s] for surge ``speed_mps`` and yaw rate ``rate_radps``.
+
+    The ideal differential drive's V = u -+ c r (c the half gauge), scaled down together
+    to W_max if a wheel would exceed it; the manoeuvres only need to be in the regime, the
+    fit measures what the robot really does.
+    """
+    c, radius = spec.half_gauge_m, spec.wheel_radius_m
+    left = (speed_mps - c * rate_radps) / radius
+    right = (speed_mps + c * rate_radps) / radius
+    top = max(abs(left), abs(right))
+    scale = min(1.0, spec.max_wheel_speed_radps / top) if top > 0.0 else 1.0
+    return left * scale, right * scale
+
+
+def speed_manoeuvres(
+    spec: RobotSpec, speed_mps: float, radii_m: Sequence[float] = FALLBACK_RADII_M
+) -> list[tuple[float, float]]:
+    """Turns at ``speed_mps`` [m/s] on each radius [m], both ways (left and right)."""
+    out = []
+    for radius in radii_m:
+        rate = speed_mps / radius
+        out.append(turn_wheels(spec, speed_mps, rate))
+        out.append(turn_wheels(spec, speed_mps, -rate))
+    return out
+
+
+def reference_manoeuvres(level: Level, samples: int = 4) -> list[tuple[float, float]]:
+    """Manoeuvres at the surge and yaw rate of the level's reference, both ways.
+
+    The reference is sampled at ``samples`` evenly spaced times over the level's
+    duration; every distinct (u_d, r_d) becomes a turn and its mirror. A reference that
+    never turns (a line) is fitted with turns of ``FALLBACK_RADII_M`` at its speed.
+    """
+    traj = make_trajectory(level.trajectory)
+    duration = level.timing.duration_s
+    pairs: list[tuple[float, float]] = []
+    speed = 0.0
+    for i in range(samples):
+        ref = traj.sample(duration * (i + 0.5) / samples)
+        speed = max(speed, ref.u_d)
+        if abs(ref.r_d) > 1e-6 and ref.u_d > 0.0:
+            pair = (round(ref.u_d, 6), round(abs(ref.r_d), 6))
+            if pair not in pairs:
+                pairs.append(pair)
+    spec = level.robot
+    if not pairs:
+        return speed_manoeuvres(spec, speed if speed > 0.0 else spec.max_track_speed_mps)
+    out = []
+    for u, r in pairs:
+        out.append(turn_wheels(spec, u, r))
+        out.append(turn_wheels(spec, u, -r))
+    return out
+
+
+def identify_icr(
+    level: Level,
+    speeds: Sequence[tuple[float, float]] | None = None,
+    *,
+    speed_mps: float | None = None,
+) -> IcrFit:
     """Identify y_ICRl, y_ICRr and x_ICRv of the level's robot on the physics backend.
 
     Each manoeuvre holds constant wheel speeds from rest on an open floor (the level's
@@ -254,9 +330,10 @@ def identify_icr(level: Level, speeds: Sequence[tuple[float, float]] | None = No
     (Martínez et al. 2005; module docstring).
 
     Args:
-        level: the level whose robot and physics rate are used.
+        level: the level whose robot, physics rate and reference are used.
         speeds: (left, right) wheel speeds [rad/s], one pair per manoeuvre; by default
-            ``DEFAULT_SPEED_FRACTIONS`` of the robot's W_max.
+            the reference's (:func:`reference_manoeuvres`).
+        speed_mps: instead, fit at this belt speed [m/s] (:func:`speed_manoeuvres`).
 
     Returns:
         The fitted ICRs, chi and the residuals.
@@ -264,13 +341,20 @@ def identify_icr(level: Level, speeds: Sequence[tuple[float, float]] | None = No
     Raises:
         ValueError: a speed exceeds W_max or is not finite, or fewer than two
             manoeuvres turn.
-        LevelError: the robot's friction step is unstable (see ``PhysicsBackend``).
 
     """
     spec = level.robot
     wmax = spec.max_wheel_speed_radps
     if speeds is None:
-        speeds = [(fl * wmax, fr * wmax) for fl, fr in DEFAULT_SPEED_FRACTIONS]
+        if speed_mps is not None:
+            if not (math.isfinite(speed_mps) and 0.0 < speed_mps <= spec.max_track_speed_mps):
+                raise ValueError(
+                    f"speed {speed_mps} m/s must be > 0 and at most the top belt speed "
+                    f"{spec.max_track_speed_mps:g} m/s"
+                )
+            speeds = speed_manoeuvres(spec, speed_mps)
+        else:
+            speeds = reference_manoeuvres(level)
     for left, right in speeds:
         if not (math.isfinite(left) and math.isfinite(right)) or max(
             abs(left), abs(right)
@@ -285,3 +369,31 @@ def identify_icr(level: Level, speeds: Sequence[tuple[float, float]] | None = No
         for left, right in speeds
     ]
     return fit_icr(manoeuvres, spec.track_gauge_m)
+
+
+def icr_map(
+    level: Level,
+    speeds_mps: Sequence[float] = MAP_SPEEDS_MPS,
+    radii_m: Sequence[float] = MAP_RADII_M,
+) -> list[dict[str, float]]:
+    """The ICRs fitted from a left and a right turn at every speed and turn radius.
+
+    Returns:
+        One row per (speed [m/s], radius [m]): the speed, the radius, y_ICRl, y_ICRr,
+        x_ICRv [m] and chi [-].
+    """
+    rows = []
+    for speed in speeds_mps:
+        for radius in radii_m:
+            fit = identify_icr(level, speed_manoeuvres(level.robot, speed, [radius]))
+            rows.append(
+                {
+                    "speed_mps": speed,
+                    "radius_m": radius,
+                    "y_icr_left_m": fit.y_icr_left_m,
+                    "y_icr_right_m": fit.y_icr_right_m,
+                    "x_icr_v_m": fit.x_icr_v_m,
+                    "chi": fit.chi,
+                }
+            )
+    return rows

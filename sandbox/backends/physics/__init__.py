@@ -11,7 +11,7 @@ The package is split by concept (``docs/physics.md`` explains each):
 
 from __future__ import annotations
 
-from sandbox.backends.physics.backend import PhysicsBackend
+from sandbox.backends.physics.backend import PhysicsBackend, pose_terms
 from sandbox.backends.physics.bumps import (
     Pivot,
     bump_height,
@@ -71,6 +71,7 @@ __all__ = [
     "implicit_wrench",
     "new_space",
     "non_robot_shape",
+    "pose_terms",
     "robot_coefficients",
     "robot_state",
     "rock_poses",

@@ -18,7 +18,12 @@ import pymunk
 
 from sandbox.backends import RobotState
 from sandbox.backends.physics.bumps import bumps_under_tracks, track_pivots
-from sandbox.backends.physics.contacts import Layout, contact_terms, robot_coefficients
+from sandbox.backends.physics.contacts import (
+    Layout,
+    contact_terms,
+    robot_coefficients,
+    world_points,
+)
 from sandbox.backends.physics.friction import ContactTerms, implicit_wrench, step_sums
 from sandbox.backends.physics.space import (
     COLLISION_BUMP,
@@ -37,7 +42,36 @@ from sandbox.backends.physics.space import (
 from sandbox.sim.drive import lag_factor
 from sandbox.world.level import Bump, Level, Rock
 from sandbox.world.robot import RobotSpec
+from sandbox.world.terrain import TerrainMap
 from sandbox.world.types import Pose, WheelSpeeds
+
+
+def pose_terms(
+    spec: RobotSpec,
+    layout: Layout,
+    terrain: TerrainMap,
+    coefficients: tuple[list[float], list[float], list[float]],
+    bumps: list[Bump],
+    position: tuple[float, float],
+    rotation: tuple[float, float],
+) -> list[ContactTerms]:
+    """The contacts of a robot at a pose: each sample's terrain, pivots where it rests.
+
+    Args:
+        spec: the robot.
+        layout: its sample contacts.
+        terrain: the level's terrain patches.
+        coefficients: the robot's own (mu_long, mu_lat, rolling resistance) per sample.
+        bumps: the bumps the footprint overlaps.
+        position: the geometric centre (x, y) [m] (world frame).
+        rotation: (cos theta, sin theta) of the heading [-].
+    """
+    if not terrain.empty:
+        mu_long, mu_lat, roll = terrain.coefficients(world_points(layout, position, rotation))
+        coefficients = (mu_long.tolist(), mu_lat.tolist(), roll.tolist())
+    near = bumps_under_tracks(spec, bumps, position, rotation) if bumps else []
+    pivots = track_pivots(spec, near, position, rotation, layout.side_loads) if near else []
+    return contact_terms(spec, layout, *coefficients, pivots)
 
 
 class PhysicsBackend:
@@ -60,6 +94,7 @@ class PhysicsBackend:
         self._layout = Layout(spec)
         self._coefficients = robot_coefficients(spec, len(self._layout.loads))
         self._flat = contact_terms(spec, self._layout, *self._coefficients)
+        self._terrain = TerrainMap.from_level(level)
         self._bumps = [s for s in level.stones if isinstance(s, Bump)]
         self._rock_specs = [s for s in level.stones if isinstance(s, Rock)]
         self._last_wrench = (0.0, 0.0, 0.0)
@@ -112,6 +147,7 @@ class PhysicsBackend:
         eps2 = spec.slip_epsilon_mps * spec.slip_epsilon_mps
         body, step = self._body, self._space.step
         on_bumps, touching = self._on_bumps, self._touching
+        terrain = not self._terrain.empty
         sqrt, cos, sin = math.sqrt, math.cos, math.sin
         wl, wr = self._wl, self._wr
         contact_steps = self._contact_steps
@@ -126,7 +162,7 @@ class PhysicsBackend:
             # Body-frame velocity of the centre of mass.
             vx = co * vwx + si * vwy
             vy = co * vwy - si * vwx
-            terms = self._terms(body, (co, si)) if on_bumps else self._flat
+            terms = self._terms(body, (co, si)) if on_bumps or terrain else self._flat
             sums = step_sums(vx, vy, w, radius * wl, radius * wr, eps2, terms, sqrt, 0.0)
             # The step is taken in the frame the body has at its end (turned by r dt).
             ct, st = cos(w * dt), sin(w * dt)
@@ -173,18 +209,12 @@ class PhysicsBackend:
     def contact_terms(self) -> list[ContactTerms]:
         """The contacts the friction sums over at the body's current pose."""
         body = self._body
-        return self._terms(body, body.rotation_vector) if self._on_bumps else self._flat
+        return self._terms(body, body.rotation_vector)
 
     def _terms(self, body: pymunk.Body, rotation: tuple[float, float]) -> list[ContactTerms]:
-        """The contacts while the footprint overlaps bumps (pivots where a track rests)."""
-        near = bumps_under_tracks(
-            self._spec, [self._bumps[i] for i in self._on_bumps], body.position, rotation
-        )
-        if not near:
-            return self._flat
-        pivots = track_pivots(self._spec, near, body.position, rotation,
-                              self._layout.side_loads)
-        return contact_terms(self._spec, self._layout, *self._coefficients, pivots)
+        """The contacts at this pose: terrain under each sample, pivots on bumps."""
+        return pose_terms(self._spec, self._layout, self._terrain, self._coefficients,
+                          [self._bumps[i] for i in self._on_bumps], body.position, rotation)
 
     def _build_space(self, pose: Pose) -> None:
         space = new_space()
