@@ -16,6 +16,17 @@ def results() -> dict[str, float]:
     return RESULTS
 
 
+WHOLE_RUNS: dict[str, tuple[float, float, float]] = {}
+"""Whole run -> (time / time of 30,000 bare steps, largest and final gap to the converged
+physics [m])."""
+
+
+@pytest.fixture
+def whole_runs() -> dict[str, tuple[float, float, float]]:
+    """The shared whole-run table printed at the end."""
+    return WHOLE_RUNS
+
+
 @pytest.fixture
 def record_steps() -> Any:
     """Record ``steps / median round time`` of a finished benchmark under ``name``."""
@@ -30,9 +41,15 @@ def record_steps() -> Any:
 
 
 def pytest_terminal_summary(terminalreporter: Any) -> None:
+    write = terminalreporter.write_line
+    if WHOLE_RUNS:
+        terminalreporter.section("whole 60 s runs against 30,000 bare pymunk steps")
+        for name, (ratio, worst, final) in WHOLE_RUNS.items():
+            verdict = "met" if ratio <= 0.5 else "MISSED"
+            write(f"{name}: {ratio:.2f} x bare (goal <= 0.5: {verdict}); gap to the "
+                  f"converged physics: max {1e3 * worst:.2f} mm, final {1e3 * final:.2f} mm")
     if not RESULTS:
         return
-    write = terminalreporter.write_line
     terminalreporter.section("physics steps per second (medians)")
     for name, rate in RESULTS.items():
         write(f"{name:>12}: {rate:12,.0f} steps/s")
@@ -41,8 +58,4 @@ def pytest_terminal_summary(terminalreporter: Any) -> None:
              *((f"bare ({name[4:]})", name) for name in runs)]
     for bare, name in pairs:
         if bare in RESULTS and name in RESULTS:
-            write(f"{name} cost / {bare} cost: {RESULTS[bare] / RESULTS[name]:.2f} (goal <= 2.4)")
-    for name in ("runner", *runs):
-        if name in RESULTS:
-            verdict = "met" if RESULTS[name] >= 1e5 else "MISSED"
-            write(f"{name} goal >= 100,000 steps/s: {verdict}")
+            write(f"{name} step cost / {bare} step cost: {RESULTS[bare] / RESULTS[name]:.2f}")

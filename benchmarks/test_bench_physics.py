@@ -2,9 +2,9 @@
 
 Run with ``pytest benchmarks/ --benchmark-only``. The bare loop is the floor: the same
 body, walls and stones, the body state read once per step (position, velocity, angle,
-angular velocity), one force and one torque set, ``space.step``. The goal is a backend
-step of at most 2.4 bare steps, and >= 100,000 steps/s with a 50 Hz controller and
-logging on top (the ``runner`` case).
+angular velocity), one force and one torque set, ``space.step``. The goal: a whole 60 s
+``paper-circle-stones`` run with ``smc1`` takes at most 0.5 x the time of 30,000 bare
+steps, reported with its pose error against the converged physics (``test_whole_run``).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from sandbox.world.level import Level, validate_level
 from sandbox.world.types import Pose, WheelSpeeds
 
 STEPS = 5000
-"""Physics steps per benchmark round (10 s at 500 Hz)."""
+"""Physics steps per benchmark round (20 s at 250 Hz)."""
 
 ROUNDS = 30
 
@@ -161,19 +161,43 @@ def test_ratio_interleaved(
     assert ratio > 0.0
 
 
+def converged_gap(level: Any, controller: str) -> tuple[float, float]:
+    """Largest and final distance [m] between the run's true path and the converged one.
+
+    The converged run is the same level and controller at 8000 Hz with v_eps = 0.2 mm/s;
+    both logs hold the true pose at the same control steps.
+    """
+    from sandbox.sim.runner import run_level
+
+    fine = level.model_copy(
+        update={
+            "timing": level.timing.model_copy(update={"physics_hz": 8000.0}),
+            "robot": level.robot.model_copy(update={"slip_epsilon_mps": 0.0002}),
+        }
+    )
+    paths = []
+    for lv in (level, fine):
+        sim = run_level(lv, controller=controller, plots=False).sim
+        cols = list(sim.log.columns())
+        arr = sim.log.array()
+        paths.append(arr[:, [cols.index("x"), cols.index("y")]])
+    gap = np.hypot(*(paths[0] - paths[1]).T)
+    return float(gap.max()), float(gap[-1])
+
+
 @pytest.mark.parametrize("level_name", ["paper-circle", "paper-circle-stones"])
 @pytest.mark.parametrize("controller", ["smc1", "icr-smc"])
 def test_whole_run(
     benchmark: Any, backend: PhysicsBackend, results: dict[str, float], controller: str,
-    level_name: str,
+    level_name: str, whole_runs: dict[str, tuple[float, float, float]],
 ) -> None:
-    """A real headless run of the paper's circle (60 s at 500 Hz), the controller at 50 Hz,
-    the reference, the log, the summary; no files (those are written once, after).
+    """A real headless run of the level (60 s), the controller at 50 Hz, the reference,
+    the log, the summary; no files (those are written once, after).
 
-    Each round times a bare pymunk loop of the same 30,000 steps and then the run, so
-    that the machine's load changes hit both; the ratio is of the two medians. With
-    stones the robot's box is over a bump for part of the run (the exact per-contact
-    path runs while a bump can be under a track).
+    Each round times a bare pymunk loop of 30,000 minimal steps (one body, one force and
+    one torque set per step) and then the run, so that the machine's load changes hit
+    both; the ratio is of the two medians (goal: the run takes at most 0.5 x the bare
+    steps). The run's pose error against the converged physics is reported with it.
     """
     from sandbox.sim.runner import run_level
     from sandbox.world.level import load_level
@@ -195,11 +219,14 @@ def test_whole_run(
         steps.append(result.summary["physics_steps"])
 
     benchmark.pedantic(pair, rounds=9, warmup_rounds=1, iterations=1)
-    assert set(steps) == {30000}
+    assert set(steps) == {round(level.timing.duration_s * level.timing.physics_hz)}
     bare = statistics.median(times["bare"][1:])
     run = statistics.median(times["run"][1:])
+    worst, final = converged_gap(level, controller)
     benchmark.extra_info.update(
-        bare_steps_per_s=30000 / bare, run_steps_per_s=30000 / run, ratio=run / bare
+        bare_steps_per_s=30000 / bare, run_steps_per_s=steps[0] / run, ratio=run / bare,
+        max_gap_to_converged_m=worst, final_gap_to_converged_m=final,
     )
     results[f"bare ({level_name} {controller})"] = 30000 / bare
-    results[f"run {level_name} {controller}"] = 30000 / run
+    results[f"run {level_name} {controller}"] = steps[0] / run
+    whole_runs[f"{level_name} {controller}"] = (run / bare, worst, final)

@@ -86,7 +86,7 @@ def test_run_batch_with_a_movable_rock_and_plugin_controller() -> None:
 def test_robots_pass_through_each_other() -> None:
     level = load_level(LEVELS / "paper-line.toml")
     batch = BatchPhysics([level, level, level])
-    batch.advance([4.0, 4.0, -4.0], [4.0, 4.0, -4.0], 500)
+    batch.advance([4.0, 4.0, -4.0], [4.0, 4.0, -4.0], round(level.timing.physics_hz))  # 1 s
     poses = batch.poses()
     assert np.array_equal(poses[0], poses[1])  # overlapping all along, no push
     assert poses[0, 0] > level.start.x_m + 0.05 > level.start.x_m - 0.05 > poses[2, 0]
@@ -102,7 +102,7 @@ def test_a_movable_rock_belongs_to_its_own_robot() -> None:
 
     with_rock = apply_overrides(base, raw_rock)
     batch = BatchPhysics([with_rock, with_rock])
-    batch.advance([6.0, 0.0], [6.0, 0.0], 1500)
+    batch.advance([6.0, 0.0], [6.0, 0.0], round(3 * base.timing.physics_hz))  # 3 s
     pushed, still = batch.rock_poses(0)[0], batch.rock_poses(1)[0]
     assert pushed.x > 1.52 and still == Pose(1.5, 0.5, 0.0)
     assert batch.contacts[0] > 0 and batch.contacts[1] == 0
@@ -159,7 +159,7 @@ def test_incompatible_levels_and_views() -> None:
     with pytest.raises(LevelError, match="same arena"):
         BatchPhysics([a, b])
     with pytest.raises(LevelError, match=r"same timing\.physics_hz"):
-        BatchPhysics([a, load_level(LEVELS / "paper-circle.toml", ["timing.physics_hz=100"])])
+        BatchPhysics([a, load_level(LEVELS / "paper-circle.toml", ["timing.physics_hz=250"])])
     view = BatchPhysics([a]).view(0)
     with pytest.raises(RuntimeError, match="whole batch"):
         view.advance(WheelSpeeds(1.0, 1.0), 1)

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from sandbox.backends import Backend, make_backend
 from sandbox.backends.physics import (
+    RELINEARISATIONS,
     PhysicsBackend,
     bump_height,
     bump_slope,
@@ -168,9 +169,14 @@ def test_a_sliding_contact_never_reverses_its_slip() -> None:
         backend.advance(WheelSpeeds(0.0, 0.0), 1)
         speeds.append(backend.state().twist.u)
     assert all(0.0 <= b <= a for a, b in itertools.pairwise(speeds))
-    # The first step is the formula's (rho = s here), and the slip then collapses.
+    # The first step: each solve is s' = s / (1 + c / rho), with rho the previous
+    # solve's slip (first the current one), approaching backward Euler's s - c.
     c = 0.8 * GRAVITY / 50.0
-    assert speeds[1] == pytest.approx(0.2 * 0.2 / (0.2 + c), rel=1e-6)
+    guess = 0.2
+    for _ in range(1 + RELINEARISATIONS):
+        guess = 0.2 / (1.0 + c / guess)
+    assert speeds[1] == pytest.approx(guess, rel=1e-6)
+    assert 0.2 - c < speeds[1] < 0.2
     # Once the slip s is below v_eps, rho <= sqrt(2) v_eps: each step divides it by at
     # least (rho + c) / rho > 1000.
     small = [k for k, v in enumerate(speeds) if 0.0 < v < 1e-4]

@@ -38,6 +38,7 @@ from sandbox.backends.physics import (
     COLLISION_ROBOT,
     COLLISION_ROCK,
     COLLISION_WALL,
+    RELINEARISATIONS,
     ContactTerms,
     Layout,
     StepSums,
@@ -233,8 +234,7 @@ class BatchPhysics:
         cmd_r = np.minimum(p.wmax, np.maximum(-p.wmax, cmd_r))
 
         n, dt = self.n, self.dt
-        lag, radius, eps2, mass, inertia = p.lag, p.radius, p.eps2, p.mass, p.inertia
-        flat = p.flat
+        lag, radius, mass, inertia = p.lag, p.radius, p.mass, p.inertia
         space, step = self._space, self._space.step
         read = self._read
         out, out_buf = self._out, self._out_buf
@@ -243,7 +243,6 @@ class BatchPhysics:
         layouts, coefficients = self._layouts, self._coefficients
         terrains = self._terrains
         terrain = {i for i, t in enumerate(terrains) if not t.empty}
-        zeros = np.zeros(self.n)
         wl, wr = self._wl, self._wr
         contact_steps = self._contact_steps
 
@@ -258,28 +257,25 @@ class BatchPhysics:
             vx = co * vwx + si * vwy
             vy = co * vwy - si * vwx
             vl, vr = radius * wl, radius * wr
-            sums = step_sums(vx, vy, w, vl, vr, eps2, flat, np.sqrt, zeros)
             own = sorted(set(on_bumps) | terrain) if on_bumps else sorted(terrain)
-            if own:
-                # A robot whose footprint overlaps a bump (pymunk's sensor test, as in the
-                # physics backend) or whose level has terrain patches takes its own
-                # contacts, as its physics backend builds them.
-                columns = [np.array(v, dtype=np.float64) for v in sums]
-                for i in own:
-                    body = bodies[i]
-                    terms = pose_terms(specs[i], layouts[i], terrains[i], coefficients[i],
-                                       [bumps[i][j] for j in on_bumps.get(i, ())],
-                                       body.position, body.rotation_vector)
-                    one = step_sums(float(vx[i]), float(vy[i]), float(w[i]), float(vl[i]),
-                                    float(vr[i]), float(eps2[i]), terms, math.sqrt, 0.0)
-                    for column, value in zip(columns, one, strict=True):
-                        column[i] = value
-                sums = StepSums(*columns)
+            # A robot whose footprint overlaps a bump (pymunk's sensor test, as in the
+            # physics backend) or whose level has terrain patches takes its own
+            # contacts, as its physics backend builds them.
+            own_terms = [
+                pose_terms(specs[i], layouts[i], terrains[i], coefficients[i],
+                           [bumps[i][j] for j in on_bumps.get(i, ())],
+                           bodies[i].position, bodies[i].rotation_vector)
+                for i in own
+            ]
+            sums = self._sums(vx, vy, w, vl, vr, own, own_terms)
             wdt = w * dt
             ct, st = _cos(wdt), _sin(wdt)
-            fx, fy, tq = implicit_wrench(
-                sums, mass, inertia, dt, (ct * vx + st * vy) - vx, (ct * vy - st * vx) - vy
-            )
+            qx, qy = ct * vx + st * vy, ct * vy - st * vx
+            fx, fy, tq = implicit_wrench(sums, mass, inertia, dt, qx - vx, qy - vy)
+            for _it in range(RELINEARISATIONS):
+                ex, ey, ew = qx + dt * fx / mass, qy + dt * fy / mass, w + dt * tq / inertia
+                sums = self._sums(ex, ey, ew, vl, vr, own, own_terms)
+                fx, fy, tq = implicit_wrench(sums, mass, inertia, dt, qx - ex, qy - ey, w - ew)
             co, si = co * ct - si * st, si * ct + co * st
             out[:n, 0] = co * fx - si * fy
             out[:n, 1] = si * fx + co * fy
@@ -291,6 +287,29 @@ class BatchPhysics:
         self._wl, self._wr = wl, wr
         self._steps += steps
         self._refresh()
+
+    def _sums(
+        self,
+        vx: FloatArray,
+        vy: FloatArray,
+        w: FloatArray,
+        vl: FloatArray,
+        vr: FloatArray,
+        own: list[int],
+        own_terms: list[list[ContactTerms]],
+    ) -> StepSums:
+        """Every robot's contact sums: flat ground on arrays, the ``own`` robots one by one."""
+        p = self._p
+        sums = step_sums(vx, vy, w, vl, vr, p.eps2, p.flat, np.sqrt, np.zeros(self.n))
+        if not own:
+            return sums
+        columns = [np.array(v, dtype=np.float64) for v in sums]
+        for i, terms in zip(own, own_terms, strict=True):
+            one = step_sums(float(vx[i]), float(vy[i]), float(w[i]), float(vl[i]),
+                            float(vr[i]), float(p.eps2[i]), terms, math.sqrt, 0.0)
+            for column, value in zip(columns, one, strict=True):
+                column[i] = value
+        return StepSums(*columns)
 
     def _refresh(self) -> None:
         """Read every robot's (angle, x, y, vx, vy, w) for ``poses`` and views."""

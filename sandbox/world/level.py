@@ -135,7 +135,7 @@ class Timing(_Model):
     """Fixed-step, multi-rate timing."""
 
     duration_s: float = Field(30.0, gt=0, description="Run length [s].")
-    physics_hz: float = Field(250.0, gt=0, description="Physics step rate [Hz].")
+    physics_hz: float = Field(100.0, gt=0, description="Physics step rate [Hz].")
     control_hz: float = Field(50.0, gt=0, description="Controller rate [Hz].")
 
     @model_validator(mode="after")

@@ -21,6 +21,7 @@ from sandbox.backends.physics.bumps import (
 )
 from sandbox.backends.physics.contacts import Layout, contact_terms, robot_coefficients
 from sandbox.backends.physics.friction import (
+    RELINEARISATIONS,
     ContactTerms,
     StepSums,
     contact_friction,
@@ -53,6 +54,7 @@ __all__ = [
     "COLLISION_ROCK",
     "COLLISION_SLOP_M",
     "COLLISION_WALL",
+    "RELINEARISATIONS",
     "WALL_THICKNESS_M",
     "ContactTerms",
     "Layout",

@@ -24,7 +24,12 @@ from sandbox.backends.physics.contacts import (
     robot_coefficients,
     world_points,
 )
-from sandbox.backends.physics.friction import ContactTerms, implicit_wrench, step_sums
+from sandbox.backends.physics.friction import (
+    RELINEARISATIONS,
+    ContactTerms,
+    implicit_wrench,
+    step_sums,
+)
 from sandbox.backends.physics.space import (
     COLLISION_BUMP,
     COLLISION_ROBOT,
@@ -166,9 +171,13 @@ class PhysicsBackend:
             sums = step_sums(vx, vy, w, radius * wl, radius * wr, eps2, terms, sqrt, 0.0)
             # The step is taken in the frame the body has at its end (turned by r dt).
             ct, st = cos(w * dt), sin(w * dt)
-            fx, fy, tq = implicit_wrench(
-                sums, mass, inertia, dt, (ct * vx + st * vy) - vx, (ct * vy - st * vx) - vy
-            )
+            qx, qy = ct * vx + st * vy, ct * vy - st * vx
+            fx, fy, tq = implicit_wrench(sums, mass, inertia, dt, qx - vx, qy - vy)
+            for _ in range(RELINEARISATIONS):
+                # Relinearise at the step's end velocity (the frame's own reading).
+                ex, ey, ew = qx + dt * fx / mass, qy + dt * fy / mass, w + dt * tq / inertia
+                sums = step_sums(ex, ey, ew, radius * wl, radius * wr, eps2, terms, sqrt, 0.0)
+                fx, fy, tq = implicit_wrench(sums, mass, inertia, dt, qx - ex, qy - ey, w - ew)
             co, si = co * ct - si * st, si * ct + co * st
             body.force = (co * fx - si * fy, si * fx + co * fy)
             body.torque = tq

@@ -41,6 +41,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
+RELINEARISATIONS = 2
+"""Times each step is solved again with the conductances taken at the previous solution's
+end velocity [-]. Each one brings the step closer to the backward Euler step of the
+unfrozen law, which lets a contact start to slide within the step
+(``docs/physics.md``, "The implicit step")."""
+
 Num = Any
 """A float (one robot) or a float array (one value per robot of a batch): the same code
 runs on both."""
@@ -200,14 +206,16 @@ def step_sums(
 
 
 def implicit_wrench(
-    sums: StepSums, mass: Num, inertia: Num, dt: float, turn_x: Num, turn_y: Num
+    sums: StepSums, mass: Num, inertia: Num, dt: float, turn_x: Num, turn_y: Num,
+    turn_w: Num = 0.0,
 ) -> tuple[Num, Num, Num]:
     """The wrench that moves the body by the linearly implicit step in one explicit step.
 
     The sums are taken at the velocity p in the body's current frame; the step is taken
     in the frame the body will have at its end (heading theta + r dt), where the same
-    velocity reads q = p + d (``turn_x``, ``turn_y`` = d). The friction, linear in the
-    velocity with the conductances frozen at p, is F(p) - K (q - p) at q; the step solves
+    velocity reads q = p + d (``turn_x``, ``turn_y``, ``turn_w`` = d). The friction,
+    linear in the velocity with the conductances frozen at p, is F(p) - K (q - p) at q
+    (p may also be a previous solution's end velocity: ``RELINEARISATIONS``); the step solves
     (M + dt K) z = F(p) - K d for z = (q+ - q) / dt by elimination (K_01 = 0) and returns
     M z: pymunk's own update q += dt M^-1 (M z) then lands on q+. In a steady state
     (q+ = p) the friction is exactly the law's, for any dt.
@@ -220,14 +228,16 @@ def implicit_wrench(
         turn_x: d_x, the change of the velocity's x reading from the current frame to
             the end-of-step frame [m/s].
         turn_y: d_y, the same for y [m/s].
+        turn_w: d_r, the same for the yaw rate [rad/s] (nonzero when the conductances
+            are taken at another yaw rate than the current one).
 
     Returns:
         The force (end-of-step body x, y) [N] and the torque about the centre of mass
         [N m].
     """
-    fx = sums.fx - sums.kxx * turn_x
-    fy = sums.fy - sums.kyy * turn_y
-    tq = sums.tq + (sums.kxr * turn_x - sums.kyr * turn_y)
+    fx = sums.fx - (sums.kxx * turn_x - sums.kxr * turn_w)
+    fy = sums.fy - (sums.kyy * turn_y + sums.kyr * turn_w)
+    tq = sums.tq + ((sums.kxr * turn_x - sums.kyr * turn_y) - sums.krr * turn_w)
     a00 = mass + dt * sums.kxx
     a11 = mass + dt * sums.kyy
     a02 = -dt * sums.kxr
