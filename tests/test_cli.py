@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -35,7 +36,7 @@ def test_end_to_end_run_writes_every_output(tmp_path: Path) -> None:
         assert (out / name).stat().st_size > 0, name
     summary = json.loads((out / "summary.json").read_text())
     assert summary.keys() >= REQUIRED_SUMMARY_KEYS
-    assert summary["physics_steps"] == 12 * 500
+    assert summary["physics_steps"] == 12 * 100  # 12 s at the level's 100 Hz
     assert summary["seed"] == 1
     assert (proc.returncode == 0) == summary["passed"]
     header = (out / "log.csv").read_text().splitlines()[0].split(",")
@@ -47,14 +48,22 @@ def test_end_to_end_run_writes_every_output(tmp_path: Path) -> None:
 
 
 def test_failed_criteria_exit_1(tmp_path: Path) -> None:
-    """Feedforward lags the line by u_d * tau (the wheel loop): 8 cm/s x 80 ms = 6.4 mm."""
+    """Feedforward lags the line by u_d times the wheel loop's delay.
+
+    The loop W += a (W_cmd - W) per physics step dt, the position following the updated
+    speed, falls behind by dt (1 - a) / a = tau - dt / 2 to first order: 8 cm/s x 75 ms
+    = 6.0 mm at 100 Hz.
+    """
     code = main(["run", "paper-line", "--backend", "kinematic", "--duration", "11", "-q",
                  "--controller", "feedforward", "--no-plots", "--out", str(tmp_path),
                  "--set", "criteria.max_position_error_after_settle_m=0.005"])
     assert code == 1
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["passed"] is False
-    assert summary["max_position_error_after_settle_m"] == pytest.approx(0.08 * 0.08, rel=0.02)
+    dt = 0.01
+    a = 1.0 - math.exp(-dt / 0.08)
+    assert summary["max_position_error_after_settle_m"] == pytest.approx(
+        0.08 * dt * (1.0 - a) / a, rel=0.02)
 
 
 @pytest.mark.parametrize(
@@ -77,12 +86,22 @@ def test_bad_input_is_one_line_exit_2(args: list[str], expected: str, tmp_path: 
     assert expected in lines[0]
 
 
-def test_unstable_friction_names_the_level_file() -> None:
-    proc = run_cli("run", "levels/paper-line.toml", "--set", "robot.slip_epsilon_mps=0.001")
+def test_a_centre_of_mass_off_the_support_names_the_level_file() -> None:
+    proc = run_cli("run", "levels/paper-line.toml", "--set", "robot.com_offset_x_m=0.04")
     assert proc.returncode == 2
     assert proc.stderr.startswith(
-        "skidsteer: error: levels/paper-line.toml: robot.slip_epsilon_mps: ")
-    assert "raise robot.slip_epsilon_mps to at least" in proc.stderr
+        "skidsteer: error: levels/paper-line.toml: robot.com_offset_x_m: ")
+    assert "outside the tracks' support" in proc.stderr
+
+
+def test_identify_fits_at_a_chosen_speed_and_rejects_a_bad_one(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["identify", "--speed", "0.05"]) == 0
+    assert "chi" in capsys.readouterr().out
+    proc = run_cli("identify", "--speed", "1.0")
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("skidsteer: error: --speed: ")
 
 
 def test_identify_prints_the_icrs(capsys: pytest.CaptureFixture[str]) -> None:
@@ -92,6 +111,9 @@ def test_identify_prints_the_icrs(capsys: pytest.CaptureFixture[str]) -> None:
     assert data["y_icr_left_m"] > 0.0475 and data["y_icr_right_m"] < -0.0475  # outside
     assert data["chi"] == pytest.approx(
         (data["y_icr_left_m"] - data["y_icr_right_m"]) / 0.095)
+    # The map: every speed x radius, chi within a few per cent of the fit's.
+    assert len(data["map"]) == 12
+    assert all(abs(row["chi"] / data["chi"] - 1.0) < 0.05 for row in data["map"])
 
 
 def test_bad_level_file_names_file_and_key(tmp_path: Path) -> None:

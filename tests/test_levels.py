@@ -46,7 +46,7 @@ BAD: list[tuple[dict[str, Any], str, str]] = [
      "unknown key"),
     ({"stones": [{"kind": "bump", "x_m": 9.0, "y_m": 1.0}]}, "stones[0]", "outside"),
     ({"criteria": {"settle_after_s": -1}}, "criteria.settle_after_s", "greater than or equal"),
-    ({"robot": {"com_offset_x_m": 0.2}}, "robot", "outside the tracks' support"),
+    ({"robot": {"com_offset_x_m": 0.2}}, "robot.com_offset_x_m", "outside the tracks' support"),
 ]
 
 
