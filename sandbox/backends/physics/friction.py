@@ -114,8 +114,8 @@ def rolling_resistance(v_x: float, load_n: float, coeff: float, eps: float) -> f
         coeff: rolling resistance coefficient f_r [-].
         eps: regularising speed v_eps [m/s].
 
-    >>> round(rolling_resistance(0.2, 1.0, 0.03, 1e-3), 6)
-    -0.029999
+    >>> round(rolling_resistance(0.2, 1.0, 0.03, 1e-3), 7)
+    -0.0299996
     """
     return -coeff * load_n * v_x / math.sqrt(v_x * v_x + eps * eps)
 
