@@ -59,6 +59,7 @@ nav:
   - Home: index.md
   - Level files: levels.md
   - Architecture: architecture.md
+  - The physics: physics.md
   - The paper: paper.md
   - Reproduction: reproduction.md
   - Contributing: contributing.md
