@@ -16,7 +16,9 @@ from tests.conftest import BASE_LEVEL, merge
 
 
 def backend(extra: dict | None = None, seed: int = 0) -> KinematicBackend:
-    level = validate_level(merge(BASE_LEVEL, extra or {}))
+    # The step counts below are written for 500 Hz.
+    level = validate_level(merge(merge(BASE_LEVEL, {"timing": {"physics_hz": 500.0}}),
+                                 extra or {}))
     return KinematicBackend(level, np.random.default_rng(seed))
 
 

@@ -170,7 +170,9 @@ def test_batched_sweep_gives_the_same_rows(workers: int) -> None:
     assert stable(plain.rows) == stable(batched.rows)
 
 
-def test_batched_sweep_keeps_unstable_runs_as_error_rows(tmp_path: Path) -> None:
+def test_batched_sweep_runs_what_the_explicit_step_refused(tmp_path: Path) -> None:
+    # mu up to 1.65 at the default rate: the explicit friction step refused some of these
+    # runs; the implicit one runs them all, batched exactly as one by one.
     cfg = config(tmp_path, seeds=6, backend="physics", duration_s=1.0, batch=4, logs=True,
                  overrides=["robot.mu_lat=1.1", "robot.mu_long=1.1"], randomize={"mu_scale": 0.5})
     result = run_sweep(cfg)
@@ -178,9 +180,8 @@ def test_batched_sweep_keeps_unstable_runs_as_error_rows(tmp_path: Path) -> None
                              overrides=["robot.mu_lat=1.1", "robot.mu_long=1.1"],
                              randomize={"mu_scale": 0.5}))
     assert stable(result.rows) == stable(plain.rows)
-    assert any(r["error"] for r in result.rows) and not all(r["error"] for r in result.rows)
-    ok = [r for r in result.rows if not r["error"]]
-    assert all((tmp_path / "runs" / f"{r['run']:05d}" / "log.csv").is_file() for r in ok)
+    assert not any(r["error"] for r in result.rows)
+    assert all((tmp_path / "runs" / f"{r['run']:05d}" / "log.csv").is_file() for r in result.rows)
 
 
 def test_batch_needs_the_physics_backend() -> None:
@@ -198,16 +199,14 @@ def test_file_controller_in_worker_processes(tmp_path: Path,
     assert all(r["error"] is None for r in result.rows), result.rows
 
 
-def test_bad_runs_become_rows_not_crashes() -> None:
-    # a friction scale this large makes some physics runs unstable: those rows hold the error
+def test_high_friction_runs_are_rows_without_errors() -> None:
+    # Friction scales the explicit step could not take now run: every row has figures.
     cfg = config(None, seeds=6, backend="physics", duration_s=1.0,
                  overrides=["robot.mu_lat=1.1", "robot.mu_long=1.1"], randomize={"mu_scale": 0.5})
     result = run_sweep(cfg)
     assert len(result.rows) == 6
-    errors = [r for r in result.rows if r["error"]]
-    assert errors and all("unstable" in r["error"] for r in errors)
-    assert all(r["passed"] is False for r in errors)
-    assert result.exit_code == 1
+    assert not any(r["error"] for r in result.rows)
+    assert len({r["max_position_error_m"] for r in result.rows}) == 6  # six frictions
 
 
 def test_bad_input_fails_before_any_run(tmp_path: Path) -> None:
