@@ -1,0 +1,12 @@
+"""Level runs as tests: a pytest plugin, a fixture, and regression baselines.
+
+- :mod:`sandbox.testing.plugin`: the pytest plugin (entry point ``pytest11``), off unless
+  ``--skidsteer-levels`` is given; it also offers the ``skidsteer_run`` fixture;
+- :mod:`sandbox.testing.items`: the collector of a level file and its test items;
+- :mod:`sandbox.testing.runs`: one run, as the plugin and ``skidsteer baseline save`` do it;
+- :mod:`sandbox.testing.baseline`: the figures a baseline records and how a run compares;
+- :mod:`sandbox.testing.messages`: the failure message of a run.
+
+Only :mod:`~sandbox.testing.plugin` and :mod:`~sandbox.testing.items` import pytest, which
+is a test dependency; the others serve the command line too.
+"""
