@@ -5,8 +5,10 @@ Installed with the package (entry point ``pytest11``), it stays off unless asked
     pytest --skidsteer-levels levels/ --skidsteer-controller my_pkg.laws:MyController
 
 collects one item per level file x seed (``--skidsteer-seeds N``: seeds 0..N-1, else the
-level's own), named after the level and marked ``skidsteer`` (``-m skidsteer`` selects
-only them). Each item runs its level headless and fails with the criteria that did not
+level's own), named after the level and marked ``skidsteer``. Without paths on the command
+line the session holds the levels alone (pytest does not walk the current folder or
+``testpaths``, so a checkout of this package inside the project is not collected); name
+paths to run other tests beside them: ``pytest tests/ --skidsteer-levels levels/``. Each item runs its level headless and fails with the criteria that did not
 hold and their figures::
 
     level paper-circle-large-error (controller feedforward, physics backend, seed 0) failed:
@@ -121,6 +123,8 @@ def pytest_configure(config: pytest.Config) -> None:
     except SandboxError as exc:
         raise pytest.UsageError(f"skidsteer: {exc}") from None
     config.stash[SETTINGS] = settings
+    if config.args_source != pytest.Config.ArgsSource.ARGS:
+        config.args[:] = []  # no paths named: the levels alone, not testpaths or the folder
     known = {Path(arg).resolve() for arg in config.args}
     for path in sorted(settings.levels):
         if path not in known:
