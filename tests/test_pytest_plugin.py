@@ -17,6 +17,7 @@ from typing import Any
 
 import pytest
 
+from sandbox.cli.main import main
 from sandbox.sim.runner import RunResult, run_level
 from sandbox.world.level import load_level
 from tests.conftest import LEVELS, shipped_level_paths
@@ -169,14 +170,26 @@ def _xdist_session(pytester: pytest.Pytester, out: str, *extra: str) -> pytest.R
             "--skidsteer-set", "timing.duration_s=15",
             "--skidsteer-set", "criteria.max_position_error_after_settle_m=0.01",
             "--skidsteer-out", out, "--junitxml", f"{out}.xml", "-p", "no:cacheprovider", *extra]
-    return pytester.runpytest_subprocess(*args) if extra else pytester.runpytest(*args)
+    return pytester.runpytest_subprocess(*args) if "-n" in extra else pytester.runpytest(*args)
 
 
 def test_xdist_gives_the_same_results_as_one_process(pytester: pytest.Pytester) -> None:
     copy_levels(pytester, "paper-line", "paper-circle")
-    single = _xdist_session(pytester, "one")
-    parallel = _xdist_session(pytester, "two", "-n", "2")
+    # a baseline whose paper-circle seed-1 figure is twice the run's: reported as better
+    assert main(["baseline", "save", "base", "levels", "--seeds", "2", "--backend",
+                 "kinematic", "--set", "timing.duration_s=15", "-q"]) == 0
+    data = json.loads((pytester.path / "base" / "baseline.json").read_text())
+    figures = data["runs"]["paper-circle|smc1|kinematic|1"]["figures"]
+    figures["rms_position_error_m"] *= 2
+    (pytester.path / "base" / "baseline.json").write_text(json.dumps(data))
+    single = _xdist_session(pytester, "one", "--skidsteer-baseline", "base")
+    parallel = _xdist_session(pytester, "two", "--skidsteer-baseline", "base", "-n", "2")
     parallel.stdout.fnmatch_lines(["*2 workers*"])
+    for session in (single, parallel):
+        session.stdout.fnmatch_lines([
+            "*skidsteer: better than the baseline*",
+            "paper-circle|smc1|kinematic|1: rms position error * (-50.0%)",
+        ])
     outcomes = single.parseoutcomes()
     assert parallel.parseoutcomes() == outcomes
     assert outcomes["passed"] >= 1 and outcomes["failed"] >= 1  # both kinds compared
