@@ -147,3 +147,10 @@ def test_a_figure_lost_is_worse_and_an_unrecorded_one_is_not_compared() -> None:
     worse, better = compare_figures(old, new, 0.5)
     assert [c.key for c in worse] == ["rms_position_error_m"] and better == []
     assert worse[0].describe() == "rms position error: no value, baseline 2 cm"
+
+
+def test_save_has_help(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as stop:
+        main(["baseline", "save", "--help"])
+    assert stop.value.code == 0
+    assert "usage: skidsteer baseline save" in capsys.readouterr().out
