@@ -10,6 +10,8 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import subprocess
+import sys
 import tomllib
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -244,3 +246,13 @@ def test_fixture_defaults_come_from_the_plugin_options(pytester: pytest.Pytester
     result = pytester.runpytest("--skidsteer-backend", "kinematic",
                                 "--skidsteer-controller", "feedforward")
     result.assert_outcomes(passed=1)
+
+
+def test_loading_the_plugin_leaves_the_simulation_unimported() -> None:
+    """pytest loads the plugin in every session of the environment: it must stay light."""
+    code = ("import sys, sandbox.testing.plugin; "
+            "print(sorted(m for m in sys.modules if m.startswith(('sandbox.sim', 'numpy', "
+            "'pymunk', 'controllers'))))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)
+    assert done.stdout.strip() == "[]"

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import shutil
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -20,55 +19,15 @@ import pytest
 from sandbox.testing.baseline import baseline_entry, compare_figures, run_key
 from sandbox.testing.messages import failed_criteria
 from sandbox.testing.runs import (
-    PlotsWhen,
     RunSpec,
     run_folder_name,
     run_once,
     shown_path,
     write_run,
 )
+from sandbox.testing.settings import IMPROVED, NO_BASELINE, RUN_DIR, SETTINGS
 from sandbox.world.errors import LevelError
 from sandbox.world.level import load_level
-
-IMPROVED = "skidsteer_improved"
-"""``user_properties`` name of a figure that improved on the baseline (JUnit property)."""
-
-NO_BASELINE = "skidsteer_no_baseline"
-"""``user_properties`` name of a run the baseline does not record."""
-
-RUN_DIR = "skidsteer_run_dir"
-"""``user_properties`` name of the run's folder."""
-
-
-@dataclass(frozen=True, slots=True)
-class Settings:
-    """The plugin's options, checked.
-
-    Attributes:
-        levels: the level files to collect (resolved paths).
-        controller: the controller spec, or None for each level's own.
-        backend: ``physics`` or ``kinematic``.
-        seeds: run seeds 0..seeds-1, or None for each level's own seed.
-        overrides: ``--skidsteer-set`` items, applied to every level.
-        out_dir: where run folders go (``failed/`` and ``passed/``), or None for tmp dirs.
-        plots: which runs get plots.
-        baseline: the baseline's runs by key, or None.
-        tolerance: how much worse than the baseline a figure may get [-].
-    """
-
-    levels: frozenset[Path]
-    controller: str | None
-    backend: str
-    seeds: int | None
-    overrides: tuple[str, ...]
-    out_dir: Path | None
-    plots: PlotsWhen
-    baseline: dict[str, dict[str, Any]] | None
-    tolerance: float
-
-
-SETTINGS = pytest.StashKey[Settings]()
-"""Where the plugin keeps its settings on the pytest config (absent: the plugin is off)."""
 
 
 class LevelFailedError(Exception):

@@ -8,11 +8,13 @@ collects one item per level file x seed (``--skidsteer-seeds N``: seeds 0..N-1, 
 level's own), named after the level and marked ``skidsteer``. Without paths on the command
 line the session holds the levels alone (pytest does not walk the current folder or
 ``testpaths``, so a checkout of this package inside the project is not collected); name
-paths to run other tests beside them: ``pytest tests/ --skidsteer-levels levels/``. Each item runs its level headless and fails with the criteria that did not
-hold and their figures::
+paths to run other tests beside them: ``pytest tests/ --skidsteer-levels levels/``.
+
+Each item runs its level headless and fails with the criteria that did not hold and their
+figures::
 
     level paper-circle-large-error (controller feedforward, physics backend, seed 0) failed:
-      max position error after settle 41.3 cm > 5.0 cm
+      max position error after settle 232.6 cm > 5.0 cm
       run folder: runs/failed/paper-circle-large-error-feedforward-physics-seed0
 
 The run's folder (``log.csv``, ``summary.json``, and plots when the run fails) goes under
@@ -36,17 +38,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pytest
 
-from sandbox.testing.items import (
-    IMPROVED,
-    NO_BASELINE,
-    SETTINGS,
-    LevelFile,
-    Settings,
-)
+from sandbox.testing.settings import IMPROVED, NO_BASELINE, SETTINGS, Settings
+
+if TYPE_CHECKING:
+    from sandbox.testing.items import LevelFile
 
 PLOTS_CHOICES = ("failed", "all", "none")
 
@@ -173,6 +172,8 @@ def pytest_collect_file(file_path: Path, parent: pytest.Collector) -> LevelFile 
     settings = parent.config.stash.get(SETTINGS, None)
     if settings is None or file_path.resolve() not in settings.levels:
         return None
+    from sandbox.testing.items import LevelFile
+
     collector: LevelFile = LevelFile.from_parent(parent, path=file_path)
     return collector
 
