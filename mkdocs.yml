@@ -58,6 +58,7 @@ not_in_nav: |
 nav:
   - Home: index.md
   - Level files: levels.md
+  - Level runs in CI: ci.md
   - Architecture: architecture.md
   - The paper: paper.md
   - Reproduction: reproduction.md
@@ -70,4 +71,5 @@ nav:
       - Sensing: api/sensing.md
       - Simulation and runs: api/sim.md
       - Tools (identify, batch, sweep): api/tools.md
+      - Testing (pytest plugin, baselines): api/testing.md
       - Gymnasium environment: api/gym.md

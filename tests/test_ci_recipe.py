@@ -53,7 +53,8 @@ def gitlab() -> dict[str, Any]:
 def step(job: dict[str, Any], *, uses: str = "", runs: str = "") -> dict[str, Any]:
     """The one step of a GitHub job that uses an action, or whose command holds ``runs``."""
     found = [
-        s for s in job["steps"]
+        s
+        for s in job["steps"]
         if (uses and s.get("uses", "").startswith(uses)) or (runs and runs in s.get("run", ""))
     ]
     assert len(found) == 1, (uses, runs, found)
@@ -112,7 +113,7 @@ def user_repository(root: Path, command: str) -> None:
     (package.parent / "__init__.py").write_text("")
     package.write_text(
         "from controllers.smc1 import Smc1\n\n\n"
-        f"class {cls}(Smc1):\n    \"\"\"The team's law: here the paper's SMC1.\"\"\"\n"
+        f'class {cls}(Smc1):\n    """The team\'s law: here the paper\'s SMC1."""\n'
     )
     shipped = root / "skidsteer" / "levels"
     shipped.mkdir(parents=True)
@@ -121,8 +122,9 @@ def user_repository(root: Path, command: str) -> None:
     # the user's own level: 30 cm off the line's start, judged from t = 0: it cannot pass
     own = (LEVELS / "paper-line.toml").read_text()
     own = own.replace('name = "paper-line"', 'name = "offset-line"')
-    own = own.replace("x_m = 0.4", "x_m = 0.7").replace("settle_after_s = 10.0",
-                                                         "settle_after_s = 0.0")
+    own = own.replace("x_m = 0.4", "x_m = 0.7").replace(
+        "settle_after_s = 10.0", "settle_after_s = 0.0"
+    )
     (root / "levels").mkdir()
     (root / "levels" / "offset-line.toml").write_text(own)
 
@@ -136,8 +138,7 @@ def run(command: str, cwd: Path, env: dict[str, str]) -> subprocess.CompletedPro
         args[:1] = [sys.executable, "-m", "sandbox"]
     environ = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_")}
     environ.update(env, PYTEST_DEBUG_TEMPROOT=str(cwd))
-    return subprocess.run(args, cwd=cwd, env=environ, capture_output=True, text=True,
-                          check=False)
+    return subprocess.run(args, cwd=cwd, env=environ, capture_output=True, text=True, check=False)
 
 
 def test_workflow_command_runs_levels_reports_and_keeps_failing_runs(
@@ -162,8 +163,12 @@ def test_workflow_command_runs_levels_reports_and_keeps_failing_runs(
     (folder,) = upload.iterdir()
     assert folder.name == "offset-line-MyController-physics-seed0"
     assert f"run folder: {folder.relative_to(pytester.path)}" in message
-    assert {p.name for p in folder.iterdir()} >= {"log.csv", "summary.json",
-                                                   "trajectory.png", "errors.png"}
+    assert {p.name for p in folder.iterdir()} >= {
+        "log.csv",
+        "summary.json",
+        "trajectory.png",
+        "errors.png",
+    }
 
 
 def test_baseline_commands_record_what_the_workflow_runs(pytester: pytest.Pytester) -> None:

@@ -24,9 +24,18 @@ pytest_plugins = ["pytester"]
 RUN = ["--backend", "kinematic", "--set", "timing.duration_s=15"]
 """The runs: the kinematic backend, levels cut to 15 s (past their 10 s settle time)."""
 
-SESSION = ["--skidsteer-levels", "levels", "--skidsteer-backend", "kinematic",
-           "--skidsteer-set", "timing.duration_s=15", "--skidsteer-plots", "none",
-           "-p", "no:cacheprovider"]
+SESSION = [
+    "--skidsteer-levels",
+    "levels",
+    "--skidsteer-backend",
+    "kinematic",
+    "--skidsteer-set",
+    "timing.duration_s=15",
+    "--skidsteer-plots",
+    "none",
+    "-p",
+    "no:cacheprovider",
+]
 """The pytest options that make the same runs as ``RUN``."""
 
 CIRCLE = run_key("paper-circle", "smc1", "kinematic", 0)
@@ -76,15 +85,20 @@ def test_worse_than_tolerance_fails_within_passes(
 ) -> None:
     # the recorded figure is the actual one / 1.05: the run is 5 % worse than its baseline
     _edit(recorded, CIRCLE, "rms_position_error_m", 1 / 1.05)
-    loose = pytester.runpytest(*SESSION, "--skidsteer-baseline", "base",
-                               "--skidsteer-tolerance", "10%")
+    loose = pytester.runpytest(
+        *SESSION, "--skidsteer-baseline", "base", "--skidsteer-tolerance", "10%"
+    )
     loose.assert_outcomes(passed=2)
-    tight = pytester.runpytest(*SESSION, "--skidsteer-baseline", "base",
-                               "--skidsteer-tolerance", "1%")
+    tight = pytester.runpytest(
+        *SESSION, "--skidsteer-baseline", "base", "--skidsteer-tolerance", "1%"
+    )
     tight.assert_outcomes(passed=1, failed=1)
     out = tight.stdout.str()
-    assert re.search(r"worse than the baseline \(tolerance 1%\): rms position error "
-                     r"[\d.]+ cm, baseline [\d.]+ cm \(\+5\.0%\)", out), out
+    assert re.search(
+        r"worse than the baseline \(tolerance 1%\): rms position error "
+        r"[\d.]+ cm, baseline [\d.]+ cm \(\+5\.0%\)",
+        out,
+    ), out
     assert "run folder: " in out
 
 
@@ -96,12 +110,14 @@ def test_improvements_are_reported_and_missing_runs_listed(
     shutil.copy(LEVELS / "paper-line-stones.toml", pytester.path / "levels")
     result = pytester.runpytest(*SESSION, "--skidsteer-baseline", "base")
     result.assert_outcomes(passed=3)
-    result.stdout.fnmatch_lines([
-        "*skidsteer: better than the baseline*",
-        f"{CIRCLE}: max position error after settle * cm, baseline * cm (-33.3%)",
-        "*skidsteer: not in the baseline*",
-        "paper-line-stones|smc1|kinematic|0",
-    ])
+    result.stdout.fnmatch_lines(
+        [
+            "*skidsteer: better than the baseline*",
+            f"{CIRCLE}: max position error after settle * cm, baseline * cm (-33.3%)",
+            "*skidsteer: not in the baseline*",
+            "paper-line-stones|smc1|kinematic|0",
+        ]
+    )
 
 
 def test_save_again_replaces_its_runs_and_keeps_others(
@@ -114,12 +130,15 @@ def test_save_again_replaces_its_runs_and_keeps_others(
     assert len(runs) == 2
 
 
-@pytest.mark.parametrize(("argv", "words"), [
-    (["nowhere-level"], "nowhere-level: no such level file or shipped level"),
-    (["paper-line", "--controller", "nope"], "unknown controller 'nope'"),
-    (["paper-line", "--seeds", "0"], "--seeds 0: expected a count >= 1"),
-    (["paper-line", "--set", "timing.duration_s=-1"], "timing.duration_s"),
-])
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["nowhere-level"], "nowhere-level: no such level file or shipped level"),
+        (["paper-line", "--controller", "nope"], "unknown controller 'nope'"),
+        (["paper-line", "--seeds", "0"], "--seeds 0: expected a count >= 1"),
+        (["paper-line", "--set", "timing.duration_s=-1"], "timing.duration_s"),
+    ],
+)
 def test_save_bad_input_is_one_line_and_exit_2(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], words: str
 ) -> None:

@@ -63,8 +63,9 @@ def test_collects_every_shipped_level_once_per_seed(pytester: pytest.Pytester) -
     result = pytester.inline_run("--co", "--skidsteer-levels", str(LEVELS))
     items = [rep.item.name for rep in result.getcalls("pytest_itemcollected")]
     assert sorted(items) == names
-    seeded = pytester.inline_run("--co", "--skidsteer-levels", str(LEVELS),
-                                 "--skidsteer-seeds", "2")
+    seeded = pytester.inline_run(
+        "--co", "--skidsteer-levels", str(LEVELS), "--skidsteer-seeds", "2"
+    )
     items = sorted(rep.item.name for rep in seeded.getcalls("pytest_itemcollected"))
     assert items == sorted(f"{n}[seed={s}]" for n in names for s in (0, 1))
 
@@ -72,8 +73,16 @@ def test_collects_every_shipped_level_once_per_seed(pytester: pytest.Pytester) -
 def test_shipped_levels_pass_with_their_controller_on_physics(pytester: pytest.Pytester) -> None:
     """smc1 is the controller the shipped levels are set for (``[controller] name``)."""
     copy_levels(pytester, "paper-line", "paper-circle")
-    result = pytester.runpytest("--skidsteer-levels", "levels", "--skidsteer-controller",
-                                "smc1", "--skidsteer-out", "runs", "-p", "no:cacheprovider")
+    result = pytester.runpytest(
+        "--skidsteer-levels",
+        "levels",
+        "--skidsteer-controller",
+        "smc1",
+        "--skidsteer-out",
+        "runs",
+        "-p",
+        "no:cacheprovider",
+    )
     result.assert_outcomes(passed=2)
     for name in ("paper-line", "paper-circle"):
         folder = pytester.path / "runs" / "passed" / f"{name}-smc1-physics-seed0"
@@ -88,9 +97,18 @@ def test_failing_level_names_the_criterion_figures_and_folder(pytester: pytest.P
     """Feedforward has no feedback: it cannot remove the level's 55 cm start error."""
     copy_levels(pytester, "paper-circle-large-error")
     result = pytester.runpytest(
-        "--skidsteer-levels", "levels", "--skidsteer-controller", "feedforward",
-        "--skidsteer-backend", "kinematic", "--skidsteer-set", "timing.duration_s=30",
-        "--skidsteer-out", "runs", "-p", "no:cacheprovider",
+        "--skidsteer-levels",
+        "levels",
+        "--skidsteer-controller",
+        "feedforward",
+        "--skidsteer-backend",
+        "kinematic",
+        "--skidsteer-set",
+        "timing.duration_s=30",
+        "--skidsteer-out",
+        "runs",
+        "-p",
+        "no:cacheprovider",
     )
     result.assert_outcomes(failed=1)
     out = result.stdout.str()
@@ -118,12 +136,14 @@ def test_bad_level_file_is_a_collection_error_naming_it(pytester: pytest.Pyteste
     (folder / "broken.toml").write_text("name = 'x'\n[start\n")
     result = pytester.runpytest("--skidsteer-levels", "levels", "-p", "no:cacheprovider")
     assert result.ret == pytest.ExitCode.INTERRUPTED
-    result.stdout.fnmatch_lines([
-        "*ERROR collecting levels/broken.toml*",
-        "bad level file levels/broken.toml: invalid TOML: *",
-        "*ERROR collecting levels/typo.toml*",
-        "bad level file levels/typo.toml: trajectory.speedy_mps: *",
-    ])
+    result.stdout.fnmatch_lines(
+        [
+            "*ERROR collecting levels/broken.toml*",
+            "bad level file levels/broken.toml: invalid TOML: *",
+            "*ERROR collecting levels/typo.toml*",
+            "bad level file levels/typo.toml: trajectory.speedy_mps: *",
+        ]
+    )
     assert "Traceback" not in result.stdout.str()
 
 
@@ -131,18 +151,27 @@ def test_bad_override_is_a_collection_error_naming_file_and_key(
     pytester: pytest.Pytester,
 ) -> None:
     copy_levels(pytester, "paper-line")
-    result = pytester.runpytest("--skidsteer-levels", "levels", "--skidsteer-set",
-                                "timing.duration_s=-1", "-p", "no:cacheprovider")
+    result = pytester.runpytest(
+        "--skidsteer-levels",
+        "levels",
+        "--skidsteer-set",
+        "timing.duration_s=-1",
+        "-p",
+        "no:cacheprovider",
+    )
     result.stdout.fnmatch_lines(["bad level file levels/paper-line.toml: timing.duration_s: *"])
 
 
-@pytest.mark.parametrize(("option", "value", "words"), [
-    ("--skidsteer-controller", "nope", "unknown controller 'nope'"),
-    ("--skidsteer-backend", "warp", "--skidsteer-backend 'warp': expected one of"),
-    ("--skidsteer-tolerance", "ten", "--skidsteer-tolerance 'ten': expected a percentage"),
-    ("--skidsteer-baseline", "missing", "missing/baseline.json: no baseline here"),
-    ("--skidsteer-seeds", "0", "--skidsteer-seeds 0: expected a count >= 1"),
-])
+@pytest.mark.parametrize(
+    ("option", "value", "words"),
+    [
+        ("--skidsteer-controller", "nope", "unknown controller 'nope'"),
+        ("--skidsteer-backend", "warp", "--skidsteer-backend 'warp': expected one of"),
+        ("--skidsteer-tolerance", "ten", "--skidsteer-tolerance 'ten': expected a percentage"),
+        ("--skidsteer-baseline", "missing", "missing/baseline.json: no baseline here"),
+        ("--skidsteer-seeds", "0", "--skidsteer-seeds 0: expected a count >= 1"),
+    ],
+)
 def test_bad_option_is_a_usage_error(
     pytester: pytest.Pytester, option: str, value: str, words: str
 ) -> None:
@@ -168,18 +197,48 @@ def test_names_paths_run_beside_the_levels(pytester: pytest.Pytester) -> None:
 
 
 def _xdist_session(pytester: pytest.Pytester, out: str, *extra: str) -> pytest.RunResult:
-    args = ["--skidsteer-levels", "levels", "--skidsteer-seeds", "2", *FAST,
-            "--skidsteer-set", "timing.duration_s=15",
-            "--skidsteer-set", "criteria.max_position_error_after_settle_m=0.01",
-            "--skidsteer-out", out, "--junitxml", f"{out}.xml", "-p", "no:cacheprovider", *extra]
+    args = [
+        "--skidsteer-levels",
+        "levels",
+        "--skidsteer-seeds",
+        "2",
+        *FAST,
+        "--skidsteer-set",
+        "timing.duration_s=15",
+        "--skidsteer-set",
+        "criteria.max_position_error_after_settle_m=0.01",
+        "--skidsteer-out",
+        out,
+        "--junitxml",
+        f"{out}.xml",
+        "-p",
+        "no:cacheprovider",
+        *extra,
+    ]
     return pytester.runpytest_subprocess(*args) if "-n" in extra else pytester.runpytest(*args)
 
 
 def test_xdist_gives_the_same_results_as_one_process(pytester: pytest.Pytester) -> None:
     copy_levels(pytester, "paper-line", "paper-circle")
     # a baseline whose paper-circle seed-1 figure is twice the run's: reported as better
-    assert main(["baseline", "save", "base", "levels", "--seeds", "2", "--backend",
-                 "kinematic", "--set", "timing.duration_s=15", "-q"]) == 0
+    assert (
+        main(
+            [
+                "baseline",
+                "save",
+                "base",
+                "levels",
+                "--seeds",
+                "2",
+                "--backend",
+                "kinematic",
+                "--set",
+                "timing.duration_s=15",
+                "-q",
+            ]
+        )
+        == 0
+    )
     data = json.loads((pytester.path / "base" / "baseline.json").read_text())
     figures = data["runs"]["paper-circle|smc1|kinematic|1"]["figures"]
     figures["rms_position_error_m"] *= 2
@@ -188,10 +247,12 @@ def test_xdist_gives_the_same_results_as_one_process(pytester: pytest.Pytester) 
     parallel = _xdist_session(pytester, "two", "--skidsteer-baseline", "base", "-n", "2")
     parallel.stdout.fnmatch_lines(["*2 workers*"])
     for session in (single, parallel):
-        session.stdout.fnmatch_lines([
-            "*skidsteer: better than the baseline*",
-            "paper-circle|smc1|kinematic|1: rms position error * (-50.0%)",
-        ])
+        session.stdout.fnmatch_lines(
+            [
+                "*skidsteer: better than the baseline*",
+                "paper-circle|smc1|kinematic|1: rms position error * (-50.0%)",
+            ]
+        )
     outcomes = single.parseoutcomes()
     assert parallel.parseoutcomes() == outcomes
     assert outcomes["passed"] >= 1 and outcomes["failed"] >= 1  # both kinds compared
@@ -200,8 +261,10 @@ def test_xdist_gives_the_same_results_as_one_process(pytester: pytest.Pytester) 
     assert one.keys() == two.keys() and len(one) == 4
     for name, verdict in one.items():
         assert verdict.replace("one/", "two/") == two[name]
-    runs = sorted(p.relative_to(pytester.path / "one") for p in
-                  (pytester.path / "one").glob("*/*/summary.json"))
+    runs = sorted(
+        p.relative_to(pytester.path / "one")
+        for p in (pytester.path / "one").glob("*/*/summary.json")
+    )
     assert len(runs) == 4
     for rel in runs:
         a = json.loads((pytester.path / "one" / rel).read_text())
@@ -217,16 +280,24 @@ def test_xdist_gives_the_same_results_as_one_process(pytester: pytest.Pytester) 
 
 def test_run_folder_is_a_junit_property(pytester: pytest.Pytester) -> None:
     copy_levels(pytester, "paper-line")
-    pytester.runpytest("--skidsteer-levels", "levels", *FAST, "--skidsteer-set",
-                       "timing.duration_s=12", "--junitxml", "report.xml")
+    pytester.runpytest(
+        "--skidsteer-levels",
+        "levels",
+        *FAST,
+        "--skidsteer-set",
+        "timing.duration_s=12",
+        "--junitxml",
+        "report.xml",
+    )
     root = ET.parse(pytester.path / "report.xml").getroot()
     props = {p.attrib["name"]: p.attrib["value"] for p in root.iter("property")}
     assert Path(props["skidsteer_run_dir"], "summary.json").is_file()
 
 
 def test_fixture_returns_the_runners_result(skidsteer_run: Any, tmp_path: Path) -> None:
-    result = skidsteer_run("paper-line", controller="smc1", backend="kinematic",
-                           overrides=["timing.duration_s=12"])
+    result = skidsteer_run(
+        "paper-line", controller="smc1", backend="kinematic", overrides=["timing.duration_s=12"]
+    )
     assert isinstance(result, RunResult)
     assert result.out_dir is not None and result.out_dir.parent == tmp_path
     written = json.loads((result.out_dir / "summary.json").read_text())
@@ -237,22 +308,26 @@ def test_fixture_returns_the_runners_result(skidsteer_run: Any, tmp_path: Path) 
 
 
 def test_fixture_defaults_come_from_the_plugin_options(pytester: pytest.Pytester) -> None:
-    pytester.makepyfile(test_uses_fixture="""
+    pytester.makepyfile(
+        test_uses_fixture="""
         def test_it(skidsteer_run):
             result = skidsteer_run("paper-line", overrides=["timing.duration_s=3"], plots=False)
             assert result.summary["backend"] == "kinematic"
             assert result.summary["controller"] == "feedforward"
-    """)
-    result = pytester.runpytest("--skidsteer-backend", "kinematic",
-                                "--skidsteer-controller", "feedforward")
+    """
+    )
+    result = pytester.runpytest(
+        "--skidsteer-backend", "kinematic", "--skidsteer-controller", "feedforward"
+    )
     result.assert_outcomes(passed=1)
 
 
 def test_loading_the_plugin_leaves_the_simulation_unimported() -> None:
     """pytest loads the plugin in every session of the environment: it must stay light."""
-    code = ("import sys, sandbox.testing.plugin; "
-            "print(sorted(m for m in sys.modules if m.startswith(('sandbox.sim', 'numpy', "
-            "'pymunk', 'controllers'))))")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          check=True)
+    code = (
+        "import sys, sandbox.testing.plugin; "
+        "print(sorted(m for m in sys.modules if m.startswith(('sandbox.sim', 'numpy', "
+        "'pymunk', 'controllers'))))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "[]"
