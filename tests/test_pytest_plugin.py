@@ -60,11 +60,14 @@ def test_off_without_its_option(pytester: pytest.Pytester) -> None:
 
 def test_collects_every_shipped_level_once_per_seed(pytester: pytest.Pytester) -> None:
     names = sorted(tomllib.loads(p.read_text())["name"] for p in shipped_level_paths())
-    result = pytester.inline_run("--co", "--skidsteer-levels", str(LEVELS))
+    # an ini file of its own: the levels' folder lies in this repository, whose
+    # pyproject.toml would otherwise configure the inner session (coverage and all)
+    ini = ["-c", str(pytester.makeini("[pytest]\n"))]
+    result = pytester.inline_run(*ini, "--co", "--skidsteer-levels", str(LEVELS))
     items = [rep.item.name for rep in result.getcalls("pytest_itemcollected")]
     assert sorted(items) == names
     seeded = pytester.inline_run(
-        "--co", "--skidsteer-levels", str(LEVELS), "--skidsteer-seeds", "2"
+        *ini, "--co", "--skidsteer-levels", str(LEVELS), "--skidsteer-seeds", "2"
     )
     items = sorted(rep.item.name for rep in seeded.getcalls("pytest_itemcollected"))
     assert items == sorted(f"{n}[seed={s}]" for n in names for s in (0, 1))
