@@ -334,3 +334,32 @@ def test_loading_the_plugin_leaves_the_simulation_unimported() -> None:
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "[]"
+
+
+def test_a_run_that_stops_early_says_why(pytester: pytest.Pytester) -> None:
+    """A controller that raises at t = 1 s: no samples after the 10 s settle time exist."""
+    copy_levels(pytester, "paper-line")
+    pytester.makepyfile(
+        boom="""
+        class Boom:
+            def reset(self, spec, rng):
+                pass
+
+            def control(self, obs):
+                if obs.t >= 1.0:
+                    raise RuntimeError("lost")
+                from sandbox.world.types import TwistCommand
+                return TwistCommand(0.0, 0.0, 0.0)
+        """
+    )
+    result = pytester.runpytest(
+        "--skidsteer-levels", "levels", "--skidsteer-controller", "boom.py:Boom", *FAST
+    )
+    result.assert_outcomes(failed=1)
+    result.stdout.fnmatch_lines(
+        [
+            "  the run stopped early: controller 'boom.py:Boom' raised at t = 1.000 s: "
+            "RuntimeError('lost')",
+            "  max position error after settle: no value (no samples to measure it on), limit 5 cm",
+        ]
+    )
