@@ -363,3 +363,15 @@ def test_a_run_that_stops_early_says_why(pytester: pytest.Pytester) -> None:
             "  max position error after settle: no value (no samples to measure it on), limit 5 cm",
         ]
     )
+
+
+def test_a_run_that_cannot_start_fails_in_one_line(pytester: pytest.Pytester) -> None:
+    """An unknown controller parameter in the level loads, but the run cannot be built."""
+    copy_levels(pytester, "paper-line")
+    result = pytester.runpytest(
+        "--skidsteer-levels", "levels", *FAST,
+        "--skidsteer-set", "controller.tuning.smc1.no_such_gain=1",
+    )  # fmt: skip
+    result.assert_outcomes(failed=1)
+    result.stdout.fnmatch_lines(["level paper-line: *no_such_gain*"])
+    assert "Traceback" not in result.stdout.str()

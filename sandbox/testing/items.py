@@ -26,7 +26,7 @@ from sandbox.testing.runs import (
     write_run,
 )
 from sandbox.testing.settings import IMPROVED, NO_BASELINE, RUN_DIR, SETTINGS
-from sandbox.world.errors import LevelError
+from sandbox.world.errors import LevelError, SandboxError
 from sandbox.world.level import load_level
 
 
@@ -66,7 +66,10 @@ class LevelItem(pytest.Item):
         settings = self.config.stash[SETTINGS]
         spec = self.spec
         label = spec.label
-        result = run_once(spec)
+        try:
+            result = run_once(spec)
+        except SandboxError as exc:  # the backend's check of the level, a bad parameter
+            raise LevelFailedError(f"level {spec.level.name}: {exc}") from None
         worse_lines: list[str] = []
         if settings.baseline is not None:
             key = run_key(spec.level.name, label, spec.backend, int(result.summary["seed"]))
