@@ -193,9 +193,10 @@ def support_loads(
     Returns:
         The loads [N], all >= 0, summing to ``weight`` with moments weight (com_x, com_y).
 
-    >>> loads = support_loads(np.array([-0.04, 0.0, 0.04]), np.zeros(3), 3.0, 0.03, 0.0)
-    >>> [round(float(v), 6) for v in loads]
-    [0.0, 0.75, 2.25]
+    Examples:
+        >>> loads = support_loads(np.array([-0.04, 0.0, 0.04]), np.zeros(3), 3.0, 0.03, 0.0)
+        >>> [round(float(v), 6) for v in loads]
+        [0.0, 0.75, 2.25]
     """
     phi = np.column_stack([np.ones_like(xs), xs, ys])
     target = np.array([1.0, com_x, com_y])
