@@ -286,7 +286,7 @@ def test_a_camera_frame_is_shown_when_the_sensor_has_one(new_app: Any) -> None:
     app.session.sim.sensor = Camera()
     app.run(3)
     assert app._hud_state("on").camera == "on"
-    surface = app.camera._surface
+    surface = app.camera.frame_surface
     assert surface is not None and surface.get_size() == (64, 48)
     assert tuple(surface.get_at((3, 3)))[:3] == (200, 0, 0)
     app.run(1, {0: [down(pygame.K_v)]})
