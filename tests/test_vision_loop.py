@@ -134,7 +134,7 @@ def test_video_is_written(suffix: str, tmp_path: Path) -> None:
         from PIL import Image
 
         with Image.open(video) as gif:
-            assert gif.n_frames == 16  # every third of 46 camera frames
+            assert gif.n_frames == 31  # 10 frames/s over 3 s, and the one at t = 0
 
 
 def test_bad_video_suffix_exits_2(tmp_path: Path) -> None:

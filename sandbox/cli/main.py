@@ -185,16 +185,23 @@ def cmd_frames(args: argparse.Namespace) -> int:
     from sandbox.sim.runner import run_level
     from sandbox.world.level import load_level
 
+    from sandbox.outputs.video import FrameFormat
+
+    fmt = FrameFormat(kind=args.format, png_level=args.png_level,
+                      jpeg_quality=args.jpeg_quality)
     path = resolve_level(args.level)
     level = load_level(path, args.set or [])
     out = Path(args.out)
     result = run_level(level, controller=args.controller,
                        params=parse_params(args.param or []), backend=args.backend,
                        seed=args.seed, duration_s=args.duration, plots=False,
-                       progress=not args.quiet, level_file=str(path), frames_dir=out)
-    frames = len(list(out.glob("frame_*.png")))
-    print(f"{frames} frames ({level.sensor.camera.width_px} x {level.sensor.camera.height_px} "
-          f"px, {level.sensor.camera.fps:g} fps) and frames.csv -> {out}")
+                       progress=not args.quiet, level_file=str(path), frames_dir=out,
+                       frame_format=fmt)
+    files = sorted(out.glob(f"frame_*.{fmt.kind}"))
+    size_mb = sum(f.stat().st_size for f in files) / 1e6
+    print(f"{len(files)} {fmt.kind.upper()} frames ({level.sensor.camera.width_px} x "
+          f"{level.sensor.camera.height_px} px, {level.sensor.camera.fps:g} fps, "
+          f"{size_mb:.1f} MB) and frames.csv -> {out}")
     return 3 if result.summary.get("error") else 0
 
 
@@ -298,6 +305,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_run_options(frm)
     frm.add_argument("--out", "-o", required=True, metavar="DIR", help="output folder")
     frm.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    frm.add_argument("--format", choices=("png", "jpg"), default="png",
+                     help="frame files: png (lossless, default) or jpg (about 8x smaller)")
+    frm.add_argument("--png-level", type=int, default=3, metavar="0-9",
+                     help="PNG compression level: 0 fastest/largest, 9 smallest (default 3)")
+    frm.add_argument("--jpeg-quality", type=int, default=90, metavar="1-100",
+                     help="JPEG quality (default 90)")
     frm.set_defaults(func=cmd_frames)
 
     from sandbox.cli.play import add_play_commands  # neither pygame nor the simulation yet

@@ -18,13 +18,16 @@ import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from controllers import Controller, controller_params, make_controller
 from sandbox.sim.metrics import check_criteria, estimate_metrics, tracking_metrics
 from sandbox.sim.simulation import CommandError, Simulation
 from sandbox.world.errors import LevelError
 from sandbox.world.level import Level
+
+if TYPE_CHECKING:
+    from sandbox.outputs.video import FrameFormat
 
 EXIT_PASSED = 0
 EXIT_FAILED = 1
@@ -82,6 +85,7 @@ def run_level(
     level_file: str | None = None,
     video: Path | None = None,
     frames_dir: Path | None = None,
+    frame_format: FrameFormat | None = None,
 ) -> RunResult:
     """Run ``level`` headless and (when ``out_dir`` is given) write its outputs.
 
@@ -98,6 +102,7 @@ def run_level(
         level_file: the level's path, recorded in the summary.
         video: also record the overhead camera's view as this .mp4 or .gif.
         frames_dir: also write every camera frame as a PNG, with frames.csv.
+        frame_format: how to write those frames (None: PNG at the default level).
     """
     if controller is None or isinstance(controller, str):
         name = controller or level.controller.name
@@ -120,7 +125,7 @@ def run_level(
     if video is not None or frames_dir is not None:
         from sandbox.outputs.video import camera_recorder  # OpenCV only when it is needed
 
-        camera = camera_recorder(sim, video, frames_dir)
+        camera = camera_recorder(sim, video, frames_dir, frame_format)
         camera.capture()
 
     obs = sim.observation
