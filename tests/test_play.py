@@ -67,6 +67,13 @@ def make_session(level: Level | None = None, backend: str = "kinematic",
                              seed=3, manual=manual, level_file="test.toml"))
 
 
+@pytest.fixture(autouse=True)
+def own_folders(tmp_path: Path, monkeypatch: Any) -> None:
+    """High scores and caches in the test's folder, never the user's."""
+    monkeypatch.setenv("SKIDSTEER_DATA_DIR", str(tmp_path / "data"))
+    monkeypatch.setenv("SKIDSTEER_CACHE_DIR", str(tmp_path / "cache"))
+
+
 @pytest.fixture
 def apps() -> Iterator[list[PlayApp]]:
     made: list[PlayApp] = []
@@ -78,8 +85,9 @@ def apps() -> Iterator[list[PlayApp]]:
 @pytest.fixture
 def new_app(apps: list[PlayApp]) -> Any:
     def build(session: Session | None = None, **kwargs: Any) -> PlayApp:
+        kwargs.setdefault("size", (640, 480))
         app = PlayApp(session or make_session(manual=kwargs.get("manual", False)),
-                      clock=FixedClock(1.0 / FPS), size=(640, 480), **kwargs)
+                      clock=FixedClock(1.0 / FPS), **kwargs)
         apps.append(app)
         return app
 
@@ -312,7 +320,8 @@ def test_a_failing_controller_hands_over_to_the_keyboard(new_app: Any) -> None:
 
 def test_manual_game_ends_with_the_ranking(new_app: Any) -> None:
     level = make_level(timing={"duration_s": 1.0})
-    app = new_app(make_session(level, manual=True), manual=True, compare=rank_game)
+    app = new_app(make_session(level, manual=True), manual=True, compare=rank_game,
+                  countdown_s=0.0)
     assert not app.autopilot
     app.run(70, {0: [down(pygame.K_UP)]})
     assert app.session.done and app.result is not None
@@ -329,7 +338,7 @@ def test_manual_game_ends_with_the_ranking(new_app: Any) -> None:
 
 
 def test_escape_in_a_game_shows_results_first(new_app: Any) -> None:
-    app = new_app(make_session(manual=True), manual=True,
+    app = new_app(make_session(manual=True), manual=True, countdown_s=0.0,
                   compare=lambda s, summary: rank_game(s, summary))
     app.run(20, {0: [down(pygame.K_LEFT)], 10: [down(pygame.K_ESCAPE)]})
     assert app.running and app.result is not None and app.result.game is not None
@@ -450,12 +459,18 @@ def test_a_whole_manual_game_from_the_command_line(tmp_path: Path, monkeypatch: 
                                                    capsys: Any) -> None:
     monkeypatch.setattr(app_module, "RealClock", FixedClock)
     code = play_main(["play", "paper-line", "--backend", "kinematic", "--manual",
-                      "--set", "timing.duration_s=1", "--max-frames", "80",
-                      "--out", str(tmp_path), "--no-plots"])
-    assert code in (0, 1)
+                      "--set", "timing.duration_s=1", "--max-frames", str(3 * 60 + 80),
+                      "--out", str(tmp_path), "--no-plots", "--name", "ann"])
+    assert code in (0, 1)  # 3 s of countdown, then 1 s of driving and the results
     game = json.loads((tmp_path / "game.json").read_text())
     assert game["best"] in CONTROLLERS and game["player"]["name"] == "you"
-    assert "you" in capsys.readouterr().out
+    assert game["ranked"] and game["autopilot_share"] == 0.0
+    out = capsys.readouterr().out
+    assert "you" in out and "high scores" in out and " 1. ann" in out
+    scores = json.loads((tmp_path / "data" / "highscores.json").read_text())
+    (table,) = scores["tables"].values()
+    assert table["entries"][0]["name"] == "ann"
+    assert (tmp_path / "data" / table["entries"][0]["recording"]).is_file()
 
 
 def test_headless_replay_needs_no_pygame(tmp_path: Path) -> None:
@@ -497,6 +512,9 @@ def test_docstring_examples() -> None:
     from sandbox.play import app as app_mod
     from sandbox.play import draw, game, hud, keyboard, record, session
 
-    for module in (app_mod, draw, game, hud, keyboard, record, session):
+    from sandbox.play import camera_view, clock, ghost, scores, view, window
+
+    for module in (app_mod, draw, game, hud, keyboard, record, session, camera_view, clock,
+                   ghost, scores, view, window):
         failed, _ = doctest.testmod(module)
         assert failed == 0, module.__name__

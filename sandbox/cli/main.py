@@ -182,10 +182,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 def cmd_frames(args: argparse.Namespace) -> int:
     """``skidsteer frames``."""
+    from sandbox.outputs.video import FrameFormat
     from sandbox.sim.runner import run_level
     from sandbox.world.level import load_level
-
-    from sandbox.outputs.video import FrameFormat
 
     fmt = FrameFormat(kind=args.format, png_level=args.png_level,
                       jpeg_quality=args.jpeg_quality)

@@ -2,7 +2,9 @@
 
 ``add_play_commands`` adds both to the main parser. Importing this module is cheap: the
 simulation is imported when a command runs, and pygame only when a window opens, so
-``replay --headless`` runs without it.
+``replay --headless`` runs without it. Without a display, ``play`` (and ``replay``
+without ``--headless``) stop with a one-line error (exit code 2) instead of running an
+invisible window; ``play --headless`` runs one on purpose (scripts).
 
 Exit codes are those of ``skidsteer run``: 0 the level's criteria hold, 1 they do not,
 2 bad input (raised as ``SandboxError``, printed by the main entry point), 3 the run
@@ -23,7 +25,10 @@ from sandbox.world.errors import SandboxError
 
 if TYPE_CHECKING:  # the simulation stack is imported when a command runs, not to parse
     from sandbox.play.game import GameResult
+    from sandbox.play.ghost import Ghost
+    from sandbox.play.scores import HighScores
     from sandbox.play.session import Session
+    from sandbox.world.level import Level
 
 EXIT_DIVERGED = 3
 """Exit code of a replay whose log differs from the recorded one."""
@@ -55,6 +60,17 @@ def add_play_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
     play.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     play.add_argument("--no-compare", action="store_true",
                       help="do not run the controllers to rank a game")
+    play.add_argument("--headless", action="store_true",
+                      help="no visible window (SDL's dummy driver; for scripts)")
+    play.add_argument("--video", metavar="FILE",
+                      help="record what the window shows: .mp4 (H.264) or .gif")
+    play.add_argument("--ghost", metavar="FILE",
+                      help="race a recording (--record FILE) of this level, drawn faintly "
+                      "(a --manual game races the level's best run by default)")
+    play.add_argument("--name", metavar="NAME",
+                      help="enter a high score under NAME without asking")
+    play.add_argument("--no-scores", action="store_true",
+                      help="keep no high scores and race no ghost by default")
     play.set_defaults(func=cmd_play)
 
     replay = sub.add_parser(
@@ -92,6 +108,7 @@ def rank_game(session: Session, summary: dict[str, Any]) -> GameResult:
     return compare_with_controllers(
         session.level, summary, backend=sim.backend_name, seed=sim.seed,
         duration_s=sim.time if sim.time > 0 else sim.duration_s,
+        autopilot_share=session.autopilot_share,
     )
 
 
@@ -112,24 +129,87 @@ def cmd_play(args: argparse.Namespace) -> int:
     level = load_level(path, overrides)
     name = args.controller or level.controller.name
     resolve_controller(name)  # unknown names and broken plug-ins fail before the window
+    video = Path(args.video) if args.video else None
+    if video is not None:
+        from sandbox.outputs.encode import check_video_path
+
+        check_video_path(video)
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    from sandbox.play.window import open_window
+
+    screen = open_window(f"skidsteer play - {level.name}", headless=args.headless)
+    _calibrate_with_notice(level, screen)
     session = Session(PlaySetup(
         level=level, controller=name, params=parse_params(args.param or []),
         backend=args.backend, seed=args.seed, duration_s=args.duration,
         level_file=str(path), overrides=overrides, manual=args.manual,
     ))
-    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     from sandbox.play.app import PlayApp
+    from sandbox.play.capture import WindowRecorder
 
+    scores = None if args.no_scores else _high_scores()
+    ghost = _ghost(args, session, scores, screen)
     app = PlayApp(session, manual=args.manual, speed=args.speed,
-                  compare=None if args.no_compare else rank_game)
+                  compare=None if args.no_compare else rank_game, screen=screen,
+                  ghost=ghost, scores=scores if args.manual else None, player_name=args.name,
+                  video=None if video is None else WindowRecorder(video))
     try:
         app.run(max_frames=args.max_frames)
         result = app.finish()
     finally:
         app.close()
+    if video is not None:
+        print(f"video -> {video}")
     out = Path(args.out) if args.out else Path("runs") / f"play-{level.name}"
     record = Path(args.record) if args.record else None
-    return _write_and_report(session, result.summary, result.game, out, args.no_plots, record)
+    code = _write_and_report(session, result.summary, result.game, out, args.no_plots, record)
+    if result.scores:
+        print("\n".join(result.scores))
+    return code
+
+
+def _calibrate_with_notice(level: Level, screen: Any) -> None:
+    """Say so, in the window and the terminal, before a camera calibration that takes time."""
+    camera = level.sensor.camera
+    if level.sensor.kind != "vision" or camera.calibration != "auto":
+        return
+    from sandbox.sensing.vision.calibration_cache import cache_dir, is_cached
+
+    if is_cached(camera, level.arena):
+        return
+    from sandbox.play.painter import show_notice
+
+    print(f"calibrating the camera (a few seconds, once: cached in {cache_dir()})",
+          file=sys.stderr)
+    show_notice(screen, "calibrating the camera...",
+                ["a few seconds, once for this camera: the result is cached"])
+
+
+def _high_scores() -> HighScores:
+    from sandbox.play.scores import HighScores
+
+    return HighScores()
+
+
+def _ghost(args: argparse.Namespace, session: Session, scores: HighScores | None,
+           screen: Any) -> Ghost | None:
+    """The ghost to race: ``--ghost FILE``, else in a game the level's best run, if any."""
+    from sandbox.play.ghost import ghost_from_recording, load_ghost
+    from sandbox.play.painter import show_notice
+    from sandbox.play.record import load_recording
+    from sandbox.play.scores import level_key
+
+    if args.ghost:
+        show_notice(screen, "loading the ghost...", [str(args.ghost)])
+        return load_ghost(Path(args.ghost), session.level)
+    if not args.manual or scores is None:
+        return None
+    best = scores.best_recording(level_key(session.level, session.sim.backend_name))
+    if best is None:
+        return None
+    entry, path = best
+    show_notice(screen, "loading the ghost...", [f"the best run, by {entry.name}"])
+    return ghost_from_recording(load_recording(path), f"best: {entry.name}")
 
 
 def cmd_replay(args: argparse.Namespace) -> int:

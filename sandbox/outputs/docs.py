@@ -15,8 +15,8 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
-from sandbox.world import level as lv
 from sandbox.sensing.vision.spec import CameraSpec
+from sandbox.world import level as lv
 from sandbox.world.robot import RobotSpec
 
 SECTIONS: tuple[tuple[str, type[BaseModel], str], ...] = (

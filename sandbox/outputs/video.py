@@ -217,7 +217,7 @@ class VideoWriter:
                     cv2.LINE_AA)
         cv2.putText(image, text, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, TEXT_BGR, 1,
                     cv2.LINE_AA)
-        self.encoder.write(cv2.cvtColor(image, cv2.COLOR_BGR2RGB))
+        self.encoder.write(np.asarray(cv2.cvtColor(image, cv2.COLOR_BGR2RGB), dtype=np.uint8))
 
     def close(self) -> None:
         """Finish the file."""

@@ -19,10 +19,34 @@ import pygame
 
 from sandbox.play.robot_shape import RobotShape
 from sandbox.play.view import (
-    BACKGROUND, BUMP_EDGE, BUMP_FILL, CHASSIS, ERROR_LINE, ESTIMATE, FLOOR, GHOST,
-    GRID_MAJOR, GRID_MINOR, GRID_STEP_M, PLATE, PLATE_MARK, REFERENCE, REFERENCE_POINT,
-    ROCK_EDGE, ROCK_FILL, START, TRACK, TRAIL, TRAIL_SEGMENTS, TREAD, TREADS_PER_TRACK,
-    WALL, FloatArray, Viewport, blend, to_world,
+    BACKGROUND,
+    BUMP_EDGE,
+    BUMP_FILL,
+    CHASSIS,
+    ERROR_LINE,
+    ESTIMATE,
+    FLOOR,
+    GHOST,
+    GRID_MAJOR,
+    GRID_MINOR,
+    GRID_STEP_M,
+    PLATE,
+    PLATE_MARK,
+    REFERENCE,
+    REFERENCE_POINT,
+    ROCK_EDGE,
+    ROCK_FILL,
+    START,
+    TRACK,
+    TRAIL,
+    TRAIL_SEGMENTS,
+    TREAD,
+    TREADS_PER_TRACK,
+    WALL,
+    FloatArray,
+    Viewport,
+    blend,
+    to_world,
 )
 from sandbox.world.level import Bump, Level, Rock
 from sandbox.world.types import Pose

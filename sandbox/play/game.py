@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from controllers import CONTROLLERS
@@ -78,11 +78,27 @@ class Figures:
 
 @dataclass(frozen=True, slots=True)
 class GameResult:
-    """The player's figures, every controller's, and the best controller."""
+    """The player's figures, every controller's, and the best controller.
+
+    A run in which the autopilot drove some steps is not the player's alone: it is
+    ranked apart (``ranked`` False), never wins, and shows the autopilot's share.
+
+    Attributes:
+        player: the player's figures.
+        controllers: every controller's.
+        ranked_by: the summary key ranked by.
+        autopilot_share: the fraction of the player's steps the autopilot drove [-].
+    """
 
     player: Figures
     controllers: tuple[Figures, ...]
     ranked_by: str
+    autopilot_share: float = 0.0
+
+    @property
+    def ranked(self) -> bool:
+        """Whether the player drove every step (only then is the run ranked as theirs)."""
+        return self.autopilot_share == 0.0
 
     @property
     def best(self) -> Figures | None:
@@ -93,7 +109,9 @@ class GameResult:
 
     @property
     def player_won(self) -> bool:
-        """Whether the player did at least as well as the best controller."""
+        """Whether the player, driving alone, did at least as well as the best controller."""
+        if not self.ranked:
+            return False
         best = self.best
         fallback = self.ranked_by == FALLBACK_KEY
         return best is None or self.player.rank_value(fallback) <= best.rank_value(fallback)
@@ -107,6 +125,8 @@ class GameResult:
             "controllers": [asdict(f) for f in self.controllers],
             "best": None if best is None else best.name,
             "player_won": self.player_won,
+            "ranked": self.ranked,
+            "autopilot_share": self.autopilot_share,
         }
 
     def table(self) -> list[str]:
@@ -120,6 +140,8 @@ class GameResult:
         ]
         for figures in (self.player, *rows):
             mark = " *" if best is not None and figures is best else "  "
+            if figures is self.player and not self.ranked:
+                mark = " -"
             key = figures.max_m if fallback else figures.max_after_settle_m
             settle = figures.settle_time_s
             lines.append(
@@ -129,7 +151,10 @@ class GameResult:
                 + ("error" if figures.error and not figures.player else
                    "yes" if figures.passed else "no")
             )
-        if best is None:
+        if not self.ranked:
+            lines.append(f"- not ranked as yours: the autopilot drove "
+                         f"{100.0 * self.autopilot_share:.0f}% of the steps")
+        elif best is None:
             lines.append("no controller completed the level")
         elif self.player_won:
             lines.append(f"you beat the best controller ({best.name})")
@@ -147,6 +172,7 @@ def compare_with_controllers(
     seed: int,
     duration_s: float,
     names: Iterable[str] | None = None,
+    autopilot_share: float = 0.0,
 ) -> GameResult:
     """Run the controllers headless on the player's level and rank them with the player.
 
@@ -157,6 +183,7 @@ def compare_with_controllers(
         seed: the seed played with.
         duration_s: how long the player drove [s]; the controllers run as long.
         names: the controllers to run (default: every registered one).
+        autopilot_share: the fraction of the player's steps the autopilot drove [-].
     """
     figures = []
     for name in list(names) if names is not None else list(CONTROLLERS):
@@ -165,10 +192,41 @@ def compare_with_controllers(
             plots=False,
         )
         figures.append(Figures.from_summary(name, result.summary))
-    player = Figures.from_summary("you", player_summary, player=True)
+    name = "you" if autopilot_share == 0.0 else "you+autopilot"
+    player = Figures.from_summary(name, player_summary, player=True)
     use_fallback = all(f.max_after_settle_m is None for f in (player, *figures))
-    return GameResult(player, tuple(figures), FALLBACK_KEY if use_fallback else RANK_KEY)
+    return GameResult(player, tuple(figures), FALLBACK_KEY if use_fallback else RANK_KEY,
+                      autopilot_share)
 
 
 def _cm(value: float | None) -> str:
     return "n/a" if value is None else f"{100.0 * value:.2f} cm"
+
+
+@dataclass(frozen=True)
+class PlayResult:
+    """How a session ended: its summary, the ranking of a game, the level's high scores."""
+
+    summary: dict[str, Any]
+    game: GameResult | None = None
+    scores: list[str] = field(default_factory=list)
+
+    def lines(self) -> list[str]:
+        """The results, as text lines (for the window and the terminal)."""
+        s = self.summary
+
+        def cm(key: str) -> str:
+            value = s.get(key)
+            return "n/a" if value is None else f"{100.0 * value:.2f} cm"
+
+        lines = [
+            f"{s['controller']} on {s['level']}: simulated {s['simulated_s']:.2f} s",
+            f"max error after settle {cm('max_position_error_after_settle_m')}   "
+            f"rms {cm('rms_position_error_m')}   final {cm('final_position_error_m')}",
+            "PASSED" if s["passed"] else "FAILED" + (f" ({s['error']})" if s["error"] else ""),
+        ]
+        if self.game is not None:
+            lines += ["", *self.game.table()]
+        if self.scores:
+            lines += ["", *self.scores]
+        return lines

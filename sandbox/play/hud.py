@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import pygame
 
-from sandbox.play.draw import Colour
+from sandbox.play.view import Colour
 
 TEXT: Colour = (225, 227, 232)
 DIM: Colour = (150, 154, 162)
@@ -66,6 +66,9 @@ class HudState:
         keyboard_steps: steps the keyboard drove.
         camera: ``on``, ``off`` or ``none`` (no camera on this level).
         message: a warning to show (a controller error), or ''.
+        width_chars: characters a panel line holds (longer names are shortened).
+        countdown: the countdown's digit before the reference starts (0: none).
+        ghost: who the ghost robot is ('' for no ghost).
     """
 
     level: str
@@ -90,6 +93,9 @@ class HudState:
     keyboard_steps: int
     camera: str = "none"
     message: str = ""
+    width_chars: int = 34
+    countdown: int = 0
+    ghost: str = ""
 
 
 def format_speed(speed: float) -> str:
@@ -103,19 +109,37 @@ def format_speed(speed: float) -> str:
     return f"x1/{1.0 / speed:g}"
 
 
+def shorten_middle(text: str, width: int) -> str:
+    """``text`` cut to ``width`` characters by an ellipsis in the middle, if longer.
+
+    >>> shorten_middle("examples/my_controller.py:MyController", 24)
+    'examples/my…MyController'
+    >>> shorten_middle("smc1", 24)
+    'smc1'
+    """
+    if len(text) <= width:
+        return text
+    if width <= 1:
+        return text[:width]
+    keep = width - 1
+    head = keep // 2
+    return text[:head] + "…" + text[len(text) - (keep - head):]
+
+
 def hud_lines(state: HudState) -> list[Line]:
     """The panel's lines of text and their colours."""
+    width = max(state.width_chars, 12)
     mode_colour = GOOD if state.mode == "AUTOPILOT" else WARN
     mode = state.mode
     if state.override:
         mode = f"{mode} - KEYBOARD OVERRIDE"
         mode_colour = WARN
     lines: list[Line] = [
-        (state.level, TEXT),
+        (shorten_middle(state.level, width), TEXT),
         (f"t {state.t_s:7.2f} / {state.duration_s:g} s", TEXT),
         ("", TEXT),
         (mode, mode_colour),
-        (f"controller  {state.controller}", TEXT),
+        (f"controller  {shorten_middle(state.controller, width - 12)}", TEXT),
         (f"driver      {state.driver or '-'}", DIM),
         ("", TEXT),
         (f"position error {100.0 * state.position_error_m:7.2f} cm", TEXT),
@@ -135,9 +159,11 @@ def hud_lines(state: HudState) -> list[Line]:
         (f"camera {state.camera}", DIM),
         ("H help   Esc quit", DIM),
     ]
+    if state.ghost:
+        lines.insert(6, (f"ghost       {shorten_middle(state.ghost, width - 12)}", DIM))
     if state.message:
         lines.append(("", TEXT))
-        lines.extend((chunk, BAD) for chunk in _wrap(state.message, 34))
+        lines.extend((chunk, BAD) for chunk in _wrap(state.message, width))
     return lines
 
 
@@ -169,6 +195,8 @@ class Hud:
         self.font = pygame.font.Font(None, size_px + 8)  # overlay titles
         self.mono = pygame.font.SysFont("dejavusansmono,couriernew,monospace", size_px - 4)
         self.line_height = self.mono.get_linesize() + 2
+        self.char_width = max(1, self.mono.size("M")[0])
+        self.big = pygame.font.Font(None, 8 * size_px)  # the countdown
         self.refresh_every = refresh_every
         self._rows: list[Line | None] = []
         self._rect: pygame.Rect | None = None
@@ -176,6 +204,7 @@ class Hud:
         self._count = 0
         self.bottom = 0
         self._overlays: dict[tuple[str, tuple[str, ...], int], pygame.Surface] = {}
+        self._banners: dict[str, pygame.Surface] = {}
 
     def invalidate(self) -> None:
         """Make the next panel draw a full one."""
@@ -239,4 +268,21 @@ class Hud:
             if len(self._overlays) > 16:
                 self._overlays.clear()
             self._overlays[key] = box
+        return surface.blit(box, box.get_rect(center=area.center))
+
+    def draw_banner(self, surface: pygame.Surface, area: pygame.Rect, text: str
+                    ) -> pygame.Rect:
+        """Large text (the countdown) on a translucent box, centred in ``area``.
+
+        Returns:
+            The area it covers.
+        """
+        box = self._banners.get(text)
+        if box is None:
+            rendered = self.big.render(text, True, WARN)
+            box = pygame.Surface((rendered.get_width() + 48, rendered.get_height() + 24),
+                                 pygame.SRCALPHA)
+            box.fill((20, 22, 26, 200))
+            box.blit(rendered, (24, 12))
+            self._banners[text] = box
         return surface.blit(box, box.get_rect(center=area.center))

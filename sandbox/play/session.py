@@ -44,6 +44,8 @@ class PlaySetup:
         level_file: the level's path, for the summary and the recording.
         overrides: the ``--set`` overrides already applied to ``level``.
         manual: played as a game (autopilot off from the start).
+        controllers: further controllers Tab cycles through besides the registered ones
+            (plug-in specs such as ``path/to/file.py:Class``); ``controller`` is always one.
     """
 
     level: Level
@@ -55,6 +57,7 @@ class PlaySetup:
     level_file: str | None = None
     overrides: tuple[str, ...] = ()
     manual: bool = False
+    controllers: tuple[str, ...] = ()
 
     @classmethod
     def from_recording(cls, recording: Recording) -> PlaySetup:
@@ -133,9 +136,22 @@ class Session:
         self.controller_name = name
         self.inputs.append(ControllerSwitch(controller=name, params=self.params))
 
-    def next_controller(self) -> str:
-        """The registered controller after the active one (alphabetical, wrapping)."""
+    @property
+    def cycle(self) -> list[str]:
+        """What Tab cycles through: the registered controllers, then the plug-ins given.
+
+        The registered ones in alphabetical order, then the plug-ins given at the start
+        (``controller`` and ``controllers``), in their order.
+        """
         names = list(CONTROLLERS)
+        for spec in (self.setup.controller, *self.setup.controllers):
+            if spec not in names:
+                names.append(spec)
+        return names
+
+    def next_controller(self) -> str:
+        """The controller after the active one in :attr:`cycle` (wrapping)."""
+        names = self.cycle
         if self.controller_name not in names:
             return names[0]
         return names[(names.index(self.controller_name) + 1) % len(names)]
@@ -193,6 +209,12 @@ class Session:
         return True
 
     # ------------------------------------------------------------------- results
+
+    @property
+    def autopilot_share(self) -> float:
+        """The fraction of the logged steps a controller drove [-] (0 with no steps)."""
+        n = len(self.sim.log)
+        return 0.0 if n == 0 else (n - self.keyboard_steps) / n
 
     @property
     def all_keyboard(self) -> bool:

@@ -28,7 +28,8 @@ import numpy as np
 
 from sandbox.backends import RobotState
 from sandbox.sensing.pose import SensorReading
-from sandbox.sensing.vision.calibration import Calibration, CalibrationError, calibrate
+from sandbox.sensing.vision.calibration import Calibration, CalibrationError
+from sandbox.sensing.vision.calibration_cache import cached_calibration
 from sandbox.sensing.vision.camera import Camera, CameraSpec
 from sandbox.sensing.vision.detect import Detection, HeadingUnwrapper, PlateDetector
 from sandbox.sensing.vision.render import FrameRenderer, Image
@@ -123,9 +124,10 @@ def auto_calibration(camera: CameraSpec, arena: Arena) -> Calibration:
     """Calibrate ``camera`` once per (camera, arena) with a fixed seed (memoised).
 
     The result depends on its inputs only, so a run stays a function of its level and
-    seed; the cache saves the few hundred milliseconds of ``calibrate`` per run.
+    seed; the cache saves the seconds of ``calibrate`` per run, and the one on disk
+    (:mod:`~sandbox.sensing.vision.calibration_cache`) those of every start after the first.
     """
-    return calibrate(camera, np.random.default_rng(0), arena=arena)
+    return cached_calibration(camera, arena)
 
 
 class VisionSensor:
