@@ -510,9 +510,20 @@ def test_docstring_examples() -> None:
     import doctest
 
     from sandbox.play import app as app_mod
-    from sandbox.play import draw, game, hud, keyboard, record, session
-
-    from sandbox.play import camera_view, clock, ghost, scores, view, window
+    from sandbox.play import (
+        camera_view,
+        clock,
+        draw,
+        game,
+        ghost,
+        hud,
+        keyboard,
+        record,
+        scores,
+        session,
+        view,
+        window,
+    )
 
     for module in (app_mod, draw, game, hud, keyboard, record, session, camera_view, clock,
                    ghost, scores, view, window):

@@ -234,7 +234,7 @@ def test_the_window_fits_the_desktop_and_shows_the_whole_panel(desktop: tuple[in
     w, h = app.session.level.arena.width_m, app.session.level.arena.height_m
     x0, y0 = arena.point(0.0, h)
     x1, y1 = arena.point(w, 0.0)
-    assert 0 <= x0 and x1 <= app.scene.rect.right and 0 <= y0 and y1 <= size[1]
+    assert x0 >= 0 and x1 <= app.scene.rect.right and y0 >= 0 and y1 <= size[1]
     assert app.painter.hud.bottom <= size[1]  # every panel line is on the window
 
 
@@ -294,7 +294,7 @@ def test_window_gif_keeps_the_scene_colours(new_app: Any, tmp_path: Path) -> Non
 def test_bad_video_name_is_refused_before_the_window(tmp_path: Path) -> None:
     from sandbox.world.errors import SandboxError
 
-    with pytest.raises(SandboxError, match="expected a .mp4 or .gif"):
+    with pytest.raises(SandboxError, match=r"expected a \.mp4 or \.gif"):
         play_main(["play", "paper-line", "--video", str(tmp_path / "v.avi")])
 
 
