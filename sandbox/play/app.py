@@ -31,7 +31,7 @@ from typing import Any
 import pygame
 
 from sandbox.play import keys as k
-from sandbox.play.camera_view import CameraView
+from sandbox.play.camera_view import CameraView, has_camera
 from sandbox.play.capture import WindowRecorder
 from sandbox.play.clock import (
     FPS,
@@ -318,8 +318,7 @@ class PlayApp(Stepper):
         if (sim.level.sensor.kind != "truth"
                 or math.hypot(reading.pose.x - state.pose.x, reading.pose.y - state.pose.y) > 5e-4):
             estimate = reading.pose
-        has_camera = hasattr(sim.sensor, "last_frame")
-        camera = ("on" if self.show_camera else "off") if has_camera else "none"
+        camera = ("on" if self.show_camera else "off") if has_camera(sim.sensor) else "none"
         scene = SceneFrame(
             pose=state.pose,
             reference=sim.observation.reference.pose,

@@ -3,8 +3,9 @@
 A camera frame is 640 x 480 BGR; converting it to a window surface and scaling it on
 every window frame costs more than the rest of the drawing. :class:`CameraView` does it
 once per camera frame (the sensor counts them in ``frames_captured``), straight to the
-inset's size with OpenCV (area averaging, then BGR to RGB in one pass), and blits the
-cached surface otherwise.
+inset's size with OpenCV (halved by averaging, then bilinear: a few times faster than
+area averaging at any ratio), then BGR to RGB in one pass, and blits the cached surface
+otherwise.
 """
 
 from __future__ import annotations
@@ -41,13 +42,20 @@ def bgr_to_surface(image: object, size: tuple[int, int] | None = None) -> pygame
         return None
     height, width = array.shape[:2]
     if size is not None and size != (width, height):
-        array = cv2.resize(array, size, interpolation=cv2.INTER_AREA)
+        if 2 * size[0] <= width and 2 * size[1] <= height:  # halve by averaging first
+            array = cv2.resize(array, (width // 2, height // 2), interpolation=cv2.INTER_AREA)
+        array = cv2.resize(array, size, interpolation=cv2.INTER_LINEAR)
     if array.ndim == 2:
         rgb = cv2.cvtColor(array, cv2.COLOR_GRAY2RGB)
     else:
         rgb = cv2.cvtColor(np.ascontiguousarray(array[:, :, :3]), cv2.COLOR_BGR2RGB)
     h, w = rgb.shape[:2]
     return pygame.image.frombuffer(rgb.tobytes(), (w, h), "RGB")
+
+
+def has_camera(sensor: object) -> bool:
+    """Whether ``sensor`` offers camera frames (``last_frame``), without fetching one."""
+    return hasattr(type(sensor), "last_frame") or "last_frame" in getattr(sensor, "__dict__", {})
 
 
 class CameraView:
