@@ -80,13 +80,13 @@ def test_a_gif_is_held_under_its_size_bound(tmp_path: Path) -> None:
 
 def test_a_run_video_gif_keeps_the_overlay_colours(tmp_path: Path) -> None:
     video = tmp_path / "run.gif"
-    assert main(["run", "paper-circle", "--duration", "2", "-q", "--no-plots",
+    assert main(["run", "paper-circle", "--duration", "3", "-q", "--no-plots",
                  "--out", str(tmp_path / "o"), "--video", str(video)]) in (0, 1)
     frames = decode(video)
-    assert len(frames) == 21  # 10 frames/s over 2 s, and the one at t = 0
+    assert len(frames) == 31  # 10 frames/s over 3 s, and the one at t = 0
     last = frames[-1].reshape(-1, 3).astype(int)
     chroma = last.max(axis=1) - last.min(axis=1)
     assert chroma.max() >= 150  # the coloured lines are there, not grey
     for bgr in ((200, 120, 40), (40, 40, 220)):  # the reference and the path, drawn in BGR
         rgb = np.array(bgr[::-1])
-        assert (np.abs(last - rgb).max(axis=1) <= 40).sum() >= 20
+        assert (np.abs(last - rgb).max(axis=1) == 0).sum() >= 20  # drawn after the scaling

@@ -22,7 +22,13 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from sandbox.outputs.encode import VIDEO_SUFFIXES, VideoEncoder, check_video_path, open_video
+from sandbox.outputs.encode import (
+    GIF_MAX_WIDTH_PX,
+    VIDEO_SUFFIXES,
+    VideoEncoder,
+    check_video_path,
+    open_video,
+)
 from sandbox.sensing.vision.camera import Camera
 from sandbox.sensing.vision.render import FrameRenderer, Image
 from sandbox.sim.simulation import Simulation
@@ -175,16 +181,23 @@ class VideoWriter:
         self.path = path
         self.sim = sim
         self.fps = fps
-        self.project = project
-        self._reference = project(sample_path(sim.trajectory, sim.duration_s, 600))
-        self._trail: list[tuple[float, float]] = []
         self.gif = path.suffix.lower() == ".gif"
+        width = sim.level.sensor.camera.width_px
+        self.scale = min(1.0, GIF_MAX_WIDTH_PX / width) if self.gif else 1.0
+        """A GIF's frames are scaled down first and drawn on after, so lines stay sharp."""
+        self.project = project
+        self._reference = self._pixels(sample_path(sim.trajectory, sim.duration_s, 600))
+        self._trail: list[tuple[float, float]] = []
         video_fps = min(float(GIF_FPS), fps) if self.gif else fps
         keys = [REFERENCE_BGR, TRAIL_BGR, ESTIMATE_BGR, TEXT_BGR, TEXT_EDGE_BGR]
         self.encoder: VideoEncoder = open_video(
             path, video_fps, [(b[2], b[1], b[0]) for b in keys]
         )
         self._video_fps = video_fps
+
+    def _pixels(self, xy: NDArray[np.float64]) -> NDArray[np.int32]:
+        """Arena points [m] to pixels of the video's frames."""
+        return np.round(self.project(xy) * self.scale).astype(np.int32)
 
     def _due(self, index: int) -> bool:
         """Whether camera frame ``index`` goes into the video."""
@@ -199,23 +212,27 @@ class VideoWriter:
         self._trail.append((pose.x, pose.y))
         if not self._due(index):
             return
-        image = frame.copy()
+        if self.scale < 1.0:
+            size = (round(frame.shape[1] * self.scale), round(frame.shape[0] * self.scale))
+            image = cv2.resize(frame, size, interpolation=cv2.INTER_AREA)
+        else:
+            image = frame.copy()
         cv2.polylines(image, [self._reference.reshape(-1, 1, 2)], False, REFERENCE_BGR, 3,
                       cv2.LINE_AA)
         if len(self._trail) > 1:
-            trail = self.project(np.array(self._trail))
-            cv2.polylines(image, [trail.reshape(-1, 1, 2)], False, TRAIL_BGR, 1, cv2.LINE_AA)
+            trail = self._pixels(np.array(self._trail))
+            cv2.polylines(image, [trail.reshape(-1, 1, 2)], False, TRAIL_BGR, 2, cv2.LINE_AA)
         obs = self.sim.observation
         if self.sim.level.sensor.kind == "vision":
-            est = self.project(np.array([[obs.pose.x, obs.pose.y]]))
+            est = self._pixels(np.array([[obs.pose.x, obs.pose.y]]))
             for u, v in est:
                 cv2.drawMarker(image, (int(u), int(v)), ESTIMATE_BGR, cv2.MARKER_CROSS, 12, 2)
         ref = obs.reference
         error = math.hypot(pose.x - ref.x, pose.y - ref.y)
         text = f"t {t:6.2f} s   error {100 * error:5.2f} cm"
-        cv2.putText(image, text, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, TEXT_EDGE_BGR, 3,
-                    cv2.LINE_AA)
-        cv2.putText(image, text, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, TEXT_BGR, 1,
+        (w, h), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1)
+        cv2.rectangle(image, (4, 4), (12 + w, 12 + h + base), TEXT_BGR, cv2.FILLED)
+        cv2.putText(image, text, (8, 8 + h), cv2.FONT_HERSHEY_SIMPLEX, 0.5, TEXT_EDGE_BGR, 1,
                     cv2.LINE_AA)
         self.encoder.write(np.asarray(cv2.cvtColor(image, cv2.COLOR_BGR2RGB), dtype=np.uint8))
 

@@ -5,11 +5,16 @@
 countdown time included) and hands them to the encoders of :mod:`sandbox.outputs.encode`:
 an MP4 in H.264 at ``MP4_FPS``, or a GIF at ``GIF_FPS`` whose palette keeps the scene's
 colours. The video keeps the first frame's size; later frames (a resized window) are
-scaled to it.
+scaled to it. When the window runs slower than the video's rate, a grabbed frame is
+repeated for the periods it stood for, so the video still plays in real time. Encoding
+runs in a worker thread (the encoders spend their time in C), so the window waits only
+for the copy of its pixels.
 """
 
 from __future__ import annotations
 
+import queue
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +22,9 @@ import pygame
 
 from sandbox.outputs.encode import RGB, VideoEncoder, open_video
 from sandbox.play import view
+
+MAX_REPEAT = 15
+"""A frame stands for at most this many video periods (a longer stall is cut short)."""
 
 MP4_FPS = 30
 """Frame rate of a window MP4 [1/s]."""
@@ -33,6 +41,38 @@ KEY_COLOURS: tuple[RGB, ...] = (
 """Colours a window GIF's palette keeps exactly: the scene's and the panel's."""
 
 
+class _Worker:
+    """Feeds frames to an encoder from a thread; ``close`` finishes the file."""
+
+    def __init__(self, encoder: VideoEncoder) -> None:
+        self.encoder = encoder
+        self.queued = 0
+        self._queue: queue.Queue[tuple[np.ndarray, int] | None] = queue.Queue(maxsize=8)
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="video encoder", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while (item := self._queue.get()) is not None:
+            if self._error is None:
+                try:
+                    for _ in range(item[1]):
+                        self.encoder.write(item[0])
+                except BaseException as exc:  # reported by close
+                    self._error = exc
+
+    def put(self, rgb: np.ndarray, repeat: int) -> None:
+        self._queue.put((rgb, repeat))
+        self.queued += repeat
+
+    def close(self) -> None:
+        self._queue.put(None)
+        self._thread.join()
+        self.encoder.close()
+        if self._error is not None:
+            raise self._error
+
+
 class WindowRecorder:
     """Grabs the window at a fixed frame rate of real time and encodes it.
 
@@ -46,12 +86,13 @@ class WindowRecorder:
         self.fps = fps if fps is not None else float(GIF_FPS if gif else MP4_FPS)
         self.encoder: VideoEncoder = open_video(path, self.fps, KEY_COLOURS)
         self.path = path
+        self._worker = _Worker(self.encoder)
         self._due = 0.0  # real time until the next frame is grabbed [s]
 
     @property
     def frames(self) -> int:
-        """Frames written so far."""
-        return self.encoder.frames
+        """Video frames grabbed so far (repeats included)."""
+        return self._worker.queued
 
     def frame(self, surface: pygame.Surface, elapsed_s: float) -> bool:
         """Grab ``surface`` when a video frame is due after ``elapsed_s`` more real time.
@@ -60,19 +101,22 @@ class WindowRecorder:
             Whether a frame was grabbed.
         """
         period = 1.0 / self.fps
-        if self.encoder.frames:  # the first frame is the video's t = 0
+        repeat = 1
+        if self._worker.queued:  # the first frame is the video's t = 0
             self._due -= max(elapsed_s, 0.0)
             if self._due > 1e-9:
                 return False
-            self._due = max(self._due, -period) + period  # no bursts after a stall
+            behind = int(-self._due / period + 1e-9)  # further periods this frame covers
+            repeat = 1 + min(behind, MAX_REPEAT - 1)
+            self._due += (behind + 1) * period
         else:
             self._due = period
         pixels = pygame.surfarray.pixels3d(surface)
         rgb = np.ascontiguousarray(pixels.swapaxes(0, 1))
         del pixels  # unlocks the surface
-        self.encoder.write(rgb)
+        self._worker.put(rgb, repeat)
         return True
 
     def close(self) -> None:
-        """Finish the file."""
-        self.encoder.close()
+        """Finish the file (waits for the encoder)."""
+        self._worker.close()

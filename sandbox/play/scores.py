@@ -210,18 +210,25 @@ class HighScores:
 class NameEntry:
     r"""The name typed at the end of a game that made the table (no pygame: text only).
 
-    >>> entry = NameEntry("ann")
-    >>> for ch in "a\x08e!":
+    The default name is kept if Enter is pressed at once, and replaced by the first
+    character typed.
+
+    >>> entry = NameEntry("player")
+    >>> for ch in "ann\x08e!":
     ...     entry.key(ch)
     >>> entry.text
-    'anne!'
+    'ane!'
     """
 
     def __init__(self, default: str = "") -> None:
         self.text = default[:NAME_LENGTH]
+        self._untouched = True
 
     def key(self, char: str) -> None:
         """Apply a typed character: a printable one is added, backspace removes one."""
+        if self._untouched and char:
+            self.text = ""
+            self._untouched = False
         if char == "\x08":
             self.text = self.text[:-1]
         elif char.isprintable() and char and len(self.text) < NAME_LENGTH:
