@@ -30,12 +30,13 @@ HELP: tuple[str, ...] = (
     "Shift           full speed forward/back",
     "Space           autopilot off / on",
     "P               pause          N  single step (paused)",
-    "R               reset the level",
+    "R               reset the level (same controller)",
     "+ / -           simulation speed",
-    "Tab             next controller",
+    "Tab             next controller (and -c plug-in)",
     "V               camera view on / off",
     "H               this help",
     "Esc             quit (a --manual game: results first)",
+    "Enter           save a high score's name (Esc skips)",
 )
 
 
