@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -90,3 +91,23 @@ def test_a_run_video_gif_keeps_the_overlay_colours(tmp_path: Path) -> None:
     for bgr in ((200, 120, 40), (40, 40, 220)):  # the reference and the path, drawn in BGR
         rgb = np.array(bgr[::-1])
         assert (np.abs(last - rgb).max(axis=1) == 0).sum() >= 20  # drawn after the scaling
+
+
+@pytest.mark.parametrize("fmt", ["jpg", "png"])
+def test_frames_are_written_as_asked_and_their_size_printed(fmt: str, tmp_path: Path,
+                                                            capsys: Any) -> None:
+    import cv2
+
+    assert main(["frames", "paper-circle", "--out", str(tmp_path), "--duration", "0.5", "-q",
+                 "--format", fmt, "--png-level", "9", "--jpeg-quality", "80"]) == 0
+    files = sorted(tmp_path.glob(f"frame_*.{fmt}"))
+    assert len(files) == 8  # 15 frames/s over 0.5 s, and the one at t = 0
+    assert cv2.imread(str(files[0])).shape == (480, 640, 3)
+    size_mb = sum(f.stat().st_size for f in files) / 1e6
+    out = capsys.readouterr().out
+    assert f"8 {fmt.upper()} frames" in out and f"{size_mb:.1f} MB" in out
+
+
+def test_bad_png_level_is_one_clear_error(tmp_path: Path, capsys: Any) -> None:
+    assert main(["frames", "paper-circle", "--out", str(tmp_path), "--png-level", "12"]) == 2
+    assert "--png-level must be 0 to 9" in capsys.readouterr().err
