@@ -302,3 +302,26 @@ def test_score_files_stay_in_the_data_folder(tmp_path: Path) -> None:
     scores = HighScores()
     assert scores.folder == tmp_path / "data"
     assert json.dumps(scores.data.model_dump(mode="json"))
+
+
+def test_the_next_game_races_the_best_run_and_any_recording(tmp_path: Path, monkeypatch: Any,
+                                                            capsys: Any) -> None:
+    monkeypatch.setattr(app_module, "RealClock", app_module.FixedClock)
+    game = ["play", "paper-line", "--backend", "kinematic", "--manual", "--no-compare",
+            "--set", "timing.duration_s=1", "--max-frames", str(3 * 60 + 70), "--no-plots"]
+    assert play_main([*game, "--out", str(tmp_path / "a"), "--name", "ann",
+                      "--record", str(tmp_path / "a.json")]) in (0, 1)
+    built: list[Any] = []
+    real = app_module.PlayApp.__init__
+
+    def spy(self: Any, *args: Any, **kwargs: Any) -> None:
+        built.append(kwargs.get("ghost"))
+        real(self, *args, **kwargs)
+
+    monkeypatch.setattr(app_module.PlayApp, "__init__", spy)
+    assert play_main([*game, "--out", str(tmp_path / "b"), "--name", "bob"]) in (0, 1)
+    assert built[-1] is not None and built[-1].label == "best: ann"
+    assert play_main([*game, "--out", str(tmp_path / "c"), "--ghost",
+                      str(tmp_path / "a.json"), "--no-scores"]) in (0, 1)
+    assert built[-1] is not None and built[-1].label == "a"
+    assert "high scores" in capsys.readouterr().out

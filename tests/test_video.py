@@ -111,3 +111,24 @@ def test_frames_are_written_as_asked_and_their_size_printed(fmt: str, tmp_path: 
 def test_bad_png_level_is_one_clear_error(tmp_path: Path, capsys: Any) -> None:
     assert main(["frames", "paper-circle", "--out", str(tmp_path), "--png-level", "12"]) == 2
     assert "--png-level must be 0 to 9" in capsys.readouterr().err
+
+
+def test_without_h264_the_mp4_falls_back_to_mp4v(tmp_path: Path, monkeypatch: Any) -> None:
+    import cv2
+
+    from sandbox.outputs import encode
+
+    def unavailable(*args: Any) -> None:
+        raise ImportError("no PyAV")
+
+    monkeypatch.setattr(encode, "H264Encoder", unavailable)
+    path = tmp_path / "v.mp4"
+    encoder = open_video(path, 10.0)
+    for i in range(6):
+        encoder.write(scene(i))
+    encoder.close()
+    assert encoder.codec == "mp4v"
+    capture = cv2.VideoCapture(str(path))
+    ok, frame = capture.read()
+    assert ok and capture.get(cv2.CAP_PROP_FRAME_COUNT) == 6
+    assert np.abs(frame[25, 80, ::-1].astype(int) - BLUE).max() <= 24  # BGR back to RGB
