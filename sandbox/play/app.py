@@ -124,6 +124,7 @@ class PlayApp(Stepper):
         self.frames = 0
         self.fps = 0.0
         self.frame_ms = 0.0
+        self._defer_camera = False
         super().__init__(session, manual=manual, speed=speed, replay=replay,
                          countdown_s=countdown_s)
         self.painter = WindowPainter(session.level, self._reference_path())
@@ -172,10 +173,15 @@ class PlayApp(Stepper):
         start = time.perf_counter()
         for event in pygame.event.get() if events is None else events:
             self.handle(event)
+        captured = getattr(self.session.sim.sensor, "frames_captured", None)
         if self._finish_pending:
             self.finish()
         elif not self.paused:
             self.advance(elapsed)
+        # a frame that captured a camera frame (rendering, detection) leaves the inset's
+        # conversion to the next one (never two in a row), so the costs do not add up
+        fresh = getattr(self.session.sim.sensor, "frames_captured", None) != captured
+        self._defer_camera = fresh and not self._defer_camera
         self.draw()
         if self.video is not None:
             self.video.frame(self.screen, elapsed)
@@ -331,7 +337,7 @@ class PlayApp(Stepper):
         self.painter.draw(self.screen, WindowContent(
             scene=scene, hud=self._hud_state(camera), overlay=self._overlay(),
             banner=str(math.ceil(self.countdown)) if self.countdown > 0.0 else "",
-            camera_sensor=sim.sensor if camera == "on" else None,
+            camera_sensor=sim.sensor if camera == "on" and not self._defer_camera else None,
         ))
 
     def _overlay(self) -> tuple[str, list[str]] | None:
