@@ -1,9 +1,10 @@
 """Drawing the arena and the robot with pygame, in metres scaled to pixels, y up.
 
-:class:`SceneRenderer` caches everything that does not move (floor, grid, walls, bumps,
-the reference path: :meth:`SceneRenderer._build_static`, the one place the background is
-drawn) on one surface, built once per window size; each frame it restores from that
-surface only the areas drawn over in the previous frame, then draws what moves: rocks at
+:class:`SceneRenderer` caches everything that does not move (floor, terrain patches,
+grid, walls, bumps, the reference path: :meth:`SceneRenderer._build_static`, the one
+place the background is drawn) on one surface, built once per window size; each frame
+it restores from that surface only the areas drawn over in the previous frame, then
+draws what moves: rocks at
 their current poses, the fading trail, a ghost robot to race (faint), the reference
 point, the pose estimate and the robot (tracks with moving treads, the chassis, the
 plate on top). The mapping to pixels is :mod:`sandbox.play.view`'s.
@@ -49,6 +50,7 @@ from sandbox.play.view import (
     to_world,
 )
 from sandbox.world.level import Bump, Level, Rock
+from sandbox.world.terrain import patch_tint
 from sandbox.world.types import Pose
 
 
@@ -135,6 +137,10 @@ class SceneRenderer:
         floor = pygame.Rect(round(x0), round(y1), round(view.length(arena.width_m)),
                             round(view.length(arena.height_m)))
         surface.fill(FLOOR, floor)
+        for patch in self.level.terrain:  # tinted by friction, under the grid
+            tint = tuple(round(255 * c) for c in patch_tint(patch, self.level.robot))
+            corners = view.points(np.asarray(patch.points_m, dtype=np.float64)).tolist()
+            pygame.draw.polygon(surface, tint, corners)
         for axis_len, other_len, vertical in ((arena.width_m, arena.height_m, True),
                                               (arena.height_m, arena.width_m, False)):
             for i in range(1, int(axis_len / GRID_STEP_M + 1e-9) + 1):
