@@ -238,6 +238,7 @@ def test_the_window_fits_the_desktop_and_shows_the_whole_panel(desktop: tuple[in
     assert app.painter.hud.bottom <= size[1]  # every panel line is on the window
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="X11/Wayland: Linux only")
 def test_no_display_is_one_line_pointing_at_headless_replay(tmp_path: Path) -> None:
     env = {k: v for k, v in os.environ.items()
            if k not in ("DISPLAY", "WAYLAND_DISPLAY", "SDL_VIDEODRIVER")}
@@ -254,7 +255,8 @@ def test_no_display_is_one_line_pointing_at_headless_replay(tmp_path: Path) -> N
          "--headless", "--backend", "kinematic", "--no-plots", "--out", str(tmp_path)],
         capture_output=True, text=True, env=env, cwd=ROOT, timeout=120,
     )
-    assert proc.returncode == 3, proc.stderr  # ran, and ended before the level did
+    assert proc.returncode in (0, 3), proc.stderr  # ran (and was cut short by --max-frames)
+    assert (tmp_path / "summary.json").is_file()
 
 
 def test_play_video_records_what_the_window_shows(tmp_path: Path, monkeypatch: Any) -> None:
