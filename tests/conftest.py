@@ -12,6 +12,24 @@ import pytest
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+
+@pytest.fixture(autouse=True, scope="session")
+def _user_folders_apart(tmp_path_factory: pytest.TempPathFactory) -> Any:
+    """Keep the camera-calibration cache and the high scores out of the user's folders.
+
+    One cache for the whole session (and the processes it starts), so each camera is
+    calibrated once per test run, never reused from an earlier one.
+    """
+    saved = {k: os.environ.get(k) for k in ("SKIDSTEER_CACHE_DIR", "SKIDSTEER_DATA_DIR")}
+    os.environ["SKIDSTEER_CACHE_DIR"] = str(tmp_path_factory.mktemp("cache"))
+    os.environ["SKIDSTEER_DATA_DIR"] = str(tmp_path_factory.mktemp("data"))
+    yield
+    for key, value in saved.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
+
 ROOT = Path(__file__).resolve().parent.parent
 LEVELS = ROOT / "levels"
 
