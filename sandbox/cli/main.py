@@ -100,12 +100,17 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 def cmd_identify(args: argparse.Namespace) -> int:
     """``skidsteer identify``."""
-    from sandbox.tools.identify import identify_icr
+    from sandbox.tools.identify import icr_map, identify_icr
 
     level = _level_or_default(args.level, args.set or [])
-    fit = identify_icr(level)
+    try:
+        fit = identify_icr(level, speed_mps=args.speed)
+    except ValueError as exc:
+        raise SandboxError(f"--speed: {exc}") from None
     data = fit.to_json()
+    data["fitted_at"] = "reference" if args.speed is None else f"{args.speed} m/s"
     if args.json:
+        data["map"] = icr_map(level)
         print(json.dumps(data, indent=2))
     else:
         d = level.robot.track_gauge_m
@@ -186,12 +191,15 @@ def cmd_frames(args: argparse.Namespace) -> int:
     import numpy as np
 
     from controllers import make_controller
+    from sandbox.outputs.video import FrameFormat
     from sandbox.sensing.vision.frames import FrameSink
     from sandbox.sensing.vision.sensor import VisionSensor
     from sandbox.sim.runner import controller_parameters
     from sandbox.sim.simulation import Simulation
     from sandbox.world.level import load_level
 
+    fmt = FrameFormat(kind=args.format, png_level=args.png_level,
+                      jpeg_quality=args.jpeg_quality)
     path = resolve_level(args.level)
     level = load_level(path, args.set or [])
     out = Path(args.out)
@@ -203,7 +211,7 @@ def cmd_frames(args: argparse.Namespace) -> int:
         level, level.sensor.camera, np.random.default_rng(sim.seed))
     sensor = sim.sensor if isinstance(sim.sensor, VisionSensor) else watcher
     assert sensor is not None
-    sink = FrameSink(out)
+    sink = FrameSink(out, fmt.kind, fmt.imwrite_params())
     sensor.frame_listener = sink
     obs = sim.reset()  # again, now that frames are kept: the same run as `skidsteer run`
     if watcher is not None:
@@ -219,8 +227,8 @@ def cmd_frames(args: argparse.Namespace) -> int:
     finally:
         sink.close()
     cam = level.sensor.camera
-    print(f"{sink.count} frames ({cam.width_px} x {cam.height_px} px, {cam.fps:g} fps) "
-          f"and frames.csv -> {out}")
+    print(f"{sink.count} {fmt.kind.upper()} frames ({cam.width_px} x {cam.height_px} px, "
+          f"{cam.fps:g} fps, {sink.bytes_written / 1e6:.1f} MB) and frames.csv -> {out}")
     return 0
 
 
@@ -295,7 +303,11 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("level", nargs="?", help="a level file or name (default: the RP6)")
     ident.add_argument("--set", action="append", metavar="KEY=VALUE",
                        help="override a level field, e.g. robot.mu_lat=1.2")
-    ident.add_argument("--json", action="store_true", help="print JSON")
+    ident.add_argument("--speed", type=float, metavar="M_PER_S",
+                       help="fit at this belt speed [m/s] (default: the level's reference "
+                       "speeds and turn rates)")
+    ident.add_argument("--json", action="store_true",
+                       help="print JSON, with the ICRs over a grid of speeds and turn radii")
     ident.set_defaults(func=cmd_identify)
 
     cal = sub.add_parser(
@@ -325,13 +337,21 @@ def build_parser() -> argparse.ArgumentParser:
     add_run_options(frm)
     frm.add_argument("--out", "-o", required=True, metavar="DIR", help="output folder")
     frm.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    frm.add_argument("--format", choices=("png", "jpg"), default="png",
+                     help="frame files: png (lossless, default) or jpg (about 8x smaller)")
+    frm.add_argument("--png-level", type=int, default=3, metavar="0-9",
+                     help="PNG compression level: 0 fastest/largest, 9 smallest (default 3)")
+    frm.add_argument("--jpeg-quality", type=int, default=90, metavar="1-100",
+                     help="JPEG quality (default 90)")
     frm.set_defaults(func=cmd_frames)
 
+    from sandbox.cli.baseline import add_baseline_command
     from sandbox.cli.play import add_play_commands  # neither pygame nor the simulation yet
     from sandbox.cli.sweep import add_sweep_command
 
     add_play_commands(sub)
     add_sweep_command(sub)
+    add_baseline_command(sub)
     return parser
 
 
