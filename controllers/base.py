@@ -72,6 +72,18 @@ def build_controller(name: str, cls: type[Any], params: Mapping[str, Any]) -> Co
     return controller
 
 
+def resolved_params(cls: type[Any], params: Mapping[str, Any]) -> dict[str, Any]:
+    """Every parameter of controller class ``cls`` built from ``params`` (defaults filled).
+
+    Taken from the class's ``Params`` model, so the summary records them wherever the
+    controller keeps them; a class without ``Params`` has none (``{}``).
+    """
+    model: type[BaseModel] | None = getattr(cls, "Params", None)
+    if model is None:
+        return {}
+    return model.model_validate(dict(params)).model_dump(mode="json")
+
+
 def controller_params(controller: object) -> dict[str, Any]:
     """The parameters a controller was built with, for ``summary.json``."""
     params = getattr(controller, "params", None)

@@ -98,11 +98,15 @@ def test_randomisation_is_deterministic_and_per_option() -> None:
 
 
 def test_randomised_start_stays_in_the_arena() -> None:
-    level = apply_overrides(load_level(CIRCLE), ["start.x_m=0.0", "start.y_m=2.7"])
+    # the robot's half-diagonal: sqrt(0.09^2 + 0.055^2) = 0.1055 m; a start in the corner
+    level = apply_overrides(load_level(CIRCLE), ["start.x_m=0.11", "start.y_m=2.59"])
+    margin = 0.5 * math.hypot(level.robot.length_m, level.robot.width_m)
     for seed in range(20):
+        # every randomised start validates (its footprint clears the walls) and keeps
+        # the half-diagonal from them
         lv = apply_overrides(level, randomize_overrides(level, seed, {"start_xy_m": 0.5}))
-        assert 0.0 <= lv.start.x_m <= lv.arena.width_m
-        assert 0.0 <= lv.start.y_m <= lv.arena.height_m
+        assert margin <= lv.start.x_m <= lv.arena.width_m - margin
+        assert margin <= lv.start.y_m <= lv.arena.height_m - margin
 
 
 # ------------------------------------------------------------------------------ runs

@@ -1,21 +1,33 @@
 """The ``skidsteer`` command line (also ``python -m sandbox``).
 
-Exit codes: 0 the level's pass criteria hold, 1 they do not, 2 bad input (a one-line
-message, no traceback), 3 the run stopped early on an error (its log and summary are
-still written).
+Exit codes, one meaning each: 0 the level's pass criteria hold (or a session ended as
+the user asked), 1 they do not, 2 bad input (a one-line message, no traceback), 3 the
+run stopped early on an error (its log and summary are still written), 130 interrupted
+by SIGINT (Ctrl-C) or SIGTERM (what finished is kept).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import signal
 import sys
+import threading
 import tomllib
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from sandbox.cli.options import add_run_options, parse_params, print_summary
+from sandbox.cli.options import (
+    Parser,
+    add_run_options,
+    int_at_least,
+    parse_params,
+    print_summary,
+    seed_type,
+)
+from sandbox.outputs.paths import check_out_dir, check_out_file, safe_name
 from sandbox.world.errors import SandboxError
 from sandbox.world.shipped import resolve_level, shipped_levels
 
@@ -32,7 +44,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     level = load_level(path, args.set or [])
     controller = args.controller or level.controller.name
     label = controller_label(controller)
-    out = Path(args.out) if args.out else Path("runs") / f"{level.name}-{label}-{args.backend}"
+    out = check_out_dir(Path(args.out) if args.out else Path("runs") / safe_name(
+        f"{level.name}-{label}-{args.backend}"))
     result = run_level(
         level,
         controller=controller,
@@ -122,26 +135,41 @@ def cmd_compare(args: argparse.Namespace) -> int:
     import shlex
 
     from controllers.plugins import resolve_controller
-    from sandbox.outputs.compare import compare, write_comparison
+    from sandbox.outputs.compare import CompareInterrupted, compare, write_comparison
     from sandbox.world.level import load_level
 
     paths = [resolve_level(a) for a in args.levels] if args.levels else shipped_levels()
     levels = [(load_level(p, args.set or []), str(p)) for p in paths]
     names = [n.strip() for n in args.controllers.split(",") if n.strip()]
+    if not names:
+        raise SandboxError(f"--controllers {args.controllers!r}: expected one name or more")
+    if not levels:
+        raise SandboxError("compare: no level given and no shipped level found")
     for name in names:
         resolve_controller(name)  # unknown names and broken plug-ins fail before any run
+    params = parse_params(args.param or [])
+    out = check_out_dir(Path(args.out))
+    junit = check_out_file(Path(args.junit), "--junit") if args.junit else None
     seeds = list(range(args.seeds)) if args.seeds else None
-    runs = compare(levels, names, backend=args.backend, seeds=seeds,
-                   params=parse_params(args.param or []), progress=not args.quiet)
-    out = Path(args.out)
     command = "skidsteer compare " + " ".join(shlex.quote(a) for a in sys.argv[2:])
-    write_comparison(runs, out, args.backend, command,
-                     Path(args.junit) if args.junit else None)
+    try:
+        runs = compare(levels, names, backend=args.backend, seeds=seeds,
+                       params=params, progress=not args.quiet)
+    except CompareInterrupted as stop:  # keep the finished rows; plots would take too long
+        write_comparison(stop.runs, out, args.backend, command, junit, plots=False)
+        raise KeyboardInterrupt(
+            f"{len(stop.runs)} finished runs kept in {out / 'comparison.md'}"
+        ) from None
+    write_comparison(runs, out, args.backend, command, junit)
     failed = [r for r in runs if not r.summary["passed"]]
+    crashed = [r for r in runs if r.summary.get("error")]
     if not args.quiet:
         print((out / "comparison.md").read_text(encoding="utf-8"))
         print(f"{len(runs) - len(failed)}/{len(runs)} runs passed -> {out}")
-    return 1 if failed else 0
+    for run in crashed:
+        print(f"skidsteer: error: {run.level} {run.controller} seed {run.seed}: "
+              f"{run.summary['error']}", file=sys.stderr)
+    return 3 if crashed else 1 if failed else 0
 
 
 def _level_or_default(arg: str | None, overrides: Sequence[str]) -> Any:
@@ -160,9 +188,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from sandbox.sensing.vision.calibration import calibrate
 
     level = _level_or_default(args.level, args.set or [])
+    out = check_out_file(Path(args.out))
     camera = level.sensor.camera
     fit = calibrate(camera, np.random.default_rng(args.seed), args.views, arena=level.arena)
-    out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fit.save(out)
     k = fit.camera_matrix
@@ -187,7 +215,7 @@ def cmd_frames(args: argparse.Namespace) -> int:
 
     path = resolve_level(args.level)
     level = load_level(path, args.set or [])
-    out = Path(args.out)
+    out = check_out_dir(Path(args.out))
     result = run_level(level, controller=args.controller,
                        params=parse_params(args.param or []), backend=args.backend,
                        seed=args.seed, duration_s=args.duration, plots=False,
@@ -203,10 +231,11 @@ def cmd_frames(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="skidsteer",
         description="Trajectory tracking on skid-steering robots: a pymunk sandbox.",
-        epilog="exit codes: 0 passed, 1 criteria failed, 2 bad input, 3 run stopped early",
+        epilog="exit codes: 0 passed (or ended as asked), 1 criteria failed, 2 bad input, "
+        "3 run stopped early on an error, 130 interrupted",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -248,7 +277,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--controllers", "-c", required=True, metavar="A,B,C",
                       help="comma-separated controller names")
     cmp_.add_argument("--backend", "-b", default="physics", help="physics (default) or kinematic")
-    cmp_.add_argument("--seeds", type=int, metavar="N",
+    cmp_.add_argument("--seeds", type=int_at_least(1, 1_000_000), metavar="N",
                       help="run seeds 0..N-1 (default: each level's own seed)")
     cmp_.add_argument("--param", "-p", action="append", metavar="NAME=VALUE",
                       help="a parameter for every controller")
@@ -282,8 +311,10 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("level", nargs="?", help="a level file or name (default: the default camera)")
     cal.add_argument("--out", "-o", default="calibration.json", metavar="FILE",
                      help="calibration file to write (default: calibration.json)")
-    cal.add_argument("--views", type=int, default=16, help="held board views (default 16)")
-    cal.add_argument("--seed", type=int, default=0, help="seed of the board poses and noise")
+    cal.add_argument("--views", type=int_at_least(1, 1000), default=16,
+                     help="held board views (default 16)")
+    cal.add_argument("--seed", type=seed_type, default=0,
+                     help="seed of the board poses and noise")
     cal.add_argument("--set", action="append", metavar="KEY=VALUE",
                      help="override a level field, e.g. sensor.camera.distortion=[-0.3,0.1,0,0,0]")
     cal.set_defaults(func=cmd_calibrate)
@@ -308,17 +339,52 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point: parse, dispatch, turn user errors into one line and exit code 2."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+EXIT_INTERRUPTED = 130
+"""Exit code of a command stopped by SIGINT or SIGTERM (128 + SIGINT, as shells do)."""
+
+
+def _terminate(signum: int, frame: object) -> None:
+    """SIGTERM handler: stop the way Ctrl-C does (``KeyboardInterrupt``)."""
+    raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """While a command runs, SIGTERM raises ``KeyboardInterrupt`` like SIGINT does."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
-        code: int = args.func(args)
-    except SandboxError as exc:
-        print(f"skidsteer: error: {exc}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:  # pragma: no cover - `skidsteer schema | head`
-        return 0
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: parse, dispatch, turn user errors into one line and exit code 2.
+
+    SIGINT and SIGTERM end any command with exit code 130 and one line; the command
+    keeps what finished (a run's log and summary, a sweep's or a comparison's rows).
+    """
+    parser = build_parser()
+    try:
+        with _sigterm_as_interrupt():
+            try:
+                args = parser.parse_args(argv)
+            except SystemExit as exc:  # --help (0) or a bad option (2), already printed
+                return exc.code if isinstance(exc.code, int) else 2
+            try:
+                code: int = args.func(args)
+            except SandboxError as exc:
+                print(f"skidsteer: error: {exc}", file=sys.stderr)
+                return 2
+            except BrokenPipeError:  # pragma: no cover - `skidsteer schema | head`
+                return 0
+    except KeyboardInterrupt as exc:
+        detail = f": {exc}" if str(exc) else ""
+        print(f"skidsteer: interrupted{detail}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     return code
 
 

@@ -7,11 +7,54 @@ command module imports another.
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from sandbox.world.errors import SandboxError
+from sandbox.world.limits import MAX_SEED
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (and exit code 2)."""
+
+    def error(self, message: str) -> Any:
+        """Print ``message`` as one line naming the option, then exit with code 2."""
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def int_at_least(minimum: int, maximum: int | None = None) -> Callable[[str], int]:
+    """An argparse ``type``: an integer >= ``minimum`` (and <= ``maximum``)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text, 10)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < minimum or (maximum is not None and value > maximum):
+            upper = f" and at most {maximum}" if maximum is not None else ""
+            raise argparse.ArgumentTypeError(
+                f"expected an integer of at least {minimum}{upper}, got {text!r}"
+            )
+        return value
+
+    return parse
+
+
+seed_type = int_at_least(0, MAX_SEED)
+"""``--seed``-like options: 0 .. 2**63 - 1."""
+
+
+def positive_float(text: str) -> float:
+    """An argparse ``type``: a positive, finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text!r}")
+    return value
 
 
 def parse_params(items: Sequence[str]) -> dict[str, Any]:
@@ -67,8 +110,9 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
                         help="controller parameter")
     parser.add_argument("--backend", "-b", default="physics",
                         help="physics (default) or kinematic")
-    parser.add_argument("--seed", type=int, help="random seed (default: the level's)")
-    parser.add_argument("--duration", type=float, metavar="S", help="run length [s]")
+    parser.add_argument("--seed", type=seed_type,
+                        help="random seed, 0 .. 2**63-1 (default: the level's)")
+    parser.add_argument("--duration", type=positive_float, metavar="S", help="run length [s]")
     parser.add_argument(
         "--set", action="append", metavar="KEY=VALUE",
         help="override a level field by dotted path, e.g. robot.com_offset_x_m=0.02",

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from sandbox.outputs.paths import safe_name
 from sandbox.sim.runner import run_level
 from sandbox.world.level import Level
 
@@ -34,6 +35,14 @@ class CompareRun:
     t: NDArray[np.float64]
     position_error: NDArray[np.float64]
     heading_error: NDArray[np.float64]
+
+
+class CompareInterrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM stopped a comparison; ``runs`` holds the runs that finished."""
+
+    def __init__(self, runs: list[CompareRun]) -> None:
+        super().__init__(f"{len(runs)} runs finished")
+        self.runs = runs
 
 
 TABLE_COLUMNS: tuple[tuple[str, str, float], ...] = (
@@ -60,6 +69,9 @@ def compare(
 
     ``seeds`` None runs each level's own seed once. ``params`` apply to every controller
     (a parameter one controller does not know is an error for that controller).
+
+    Raises:
+        CompareInterrupted: SIGINT or SIGTERM; it carries the runs that finished.
     """
     from tqdm import tqdm
 
@@ -71,16 +83,19 @@ def compare(
     ]
     runs: list[CompareRun] = []
     with tqdm(total=len(jobs), unit="run", disable=None if progress else True) as bar:
-        for level, path, name, seed in jobs:
-            bar.set_description(f"{level.name} {name} s{seed}")
-            result = run_level(level, controller=name, params=params, backend=backend,
-                               seed=seed, plots=False, level_file=path)
-            cols = result.sim.log.columns()
-            runs.append(
-                CompareRun(level.name, name, seed, result.summary, cols["t"],
-                           np.hypot(cols["e1"], cols["e2"]), cols["e3"])
-            )
-            bar.update(1)
+        try:
+            for level, path, name, seed in jobs:
+                bar.set_description(f"{level.name} {name} s{seed}")
+                result = run_level(level, controller=name, params=params, backend=backend,
+                                   seed=seed, plots=False, level_file=path)
+                cols = result.sim.log.columns()
+                runs.append(
+                    CompareRun(level.name, name, seed, result.summary, np.array(cols["t"]),
+                               np.hypot(cols["e1"], cols["e2"]), np.array(cols["e3"]))
+                )
+                bar.update(1)
+        except KeyboardInterrupt:
+            raise CompareInterrupted(runs) from None
     return runs
 
 
@@ -128,7 +143,13 @@ def comparison_markdown(runs: Sequence[CompareRun], backend: str, command: str) 
             cells.append(f"{passed}/{len(mine)}" if len(mine) > 1 else ("yes" if passed else "NO"))
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
-        lines.append(f"![errors]({level}-errors.png)")
+        lines.append(f"![errors]({safe_name(level)}-errors.png)")
+        lines.append("")
+    crashed = [r for r in runs if r.summary.get("error")]
+    if crashed:
+        lines += ["## Runs that stopped on an error", ""]
+        lines += [f"- {r.level} {r.controller} seed {r.seed}: {r.summary['error']}"
+                  for r in crashed]
         lines.append("")
     return "\n".join(lines)
 
@@ -156,7 +177,7 @@ def plot_overlays(runs: Sequence[CompareRun], out_dir: Path) -> list[Path]:
         ax2.set_xlabel("time [s]")
         ax2.grid(alpha=0.3)
         fig.tight_layout()
-        path = out_dir / f"{level}-errors.png"
+        path = out_dir / f"{safe_name(level)}-errors.png"
         fig.savefig(path)
         plt.close(fig)
         paths.append(path)
@@ -186,7 +207,7 @@ def junit_xml(runs: Sequence[CompareRun], backend: str) -> str:
 
 
 def write_comparison(runs: Sequence[CompareRun], out_dir: Path, backend: str, command: str,
-                     junit: Path | None = None) -> list[Path]:
+                     junit: Path | None = None, *, plots: bool = True) -> list[Path]:
     """Write comparison.md, comparison.json, the overlay plots and the JUnit report."""
     out_dir.mkdir(parents=True, exist_ok=True)
     md = out_dir / "comparison.md"
@@ -195,7 +216,7 @@ def write_comparison(runs: Sequence[CompareRun], out_dir: Path, backend: str, co
     js.write_text(json.dumps({"backend": backend, "command": command,
                               "runs": [r.summary for r in runs]}, indent=2) + "\n",
                   encoding="utf-8")
-    files = [md, js, *plot_overlays(runs, out_dir)]
+    files = [md, js, *(plot_overlays(runs, out_dir) if plots and runs else [])]
     if junit is not None:
         junit.parent.mkdir(parents=True, exist_ok=True)
         junit.write_text(junit_xml(runs, backend) + "\n", encoding="utf-8")

@@ -7,7 +7,11 @@ time t, what the controller saw, and the command it gave in answer.
 from __future__ import annotations
 
 import csv
+import tempfile
+from array import array
+from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import IO, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,49 +47,146 @@ COLUMN_NAMES = tuple(name for name, _ in COLUMNS)
 
 
 class RunLog:
-    """Rows appended one control step at a time (a list, turned into arrays on demand)."""
+    """Rows appended one control step at a time, with memory that does not grow with length.
 
-    def __init__(self, capacity: int = 0) -> None:
+    Rows wait in a short buffer (``chunk_rows``); each full buffer goes to an anonymous
+    temporary file as float64 (and, after :meth:`stream_csv`, to the CSV file as text),
+    so a long run holds at most one chunk in memory. :meth:`array` and :meth:`columns`
+    read the rows back through a read-only memory map of that file: the values, and the
+    metrics computed from them, are the same bits as if every row had stayed in memory.
+    """
+
+    def __init__(self, capacity: int = 0, chunk_rows: int = 4096) -> None:
         self.capacity = capacity
-        self._rows: list[tuple[float, ...]] = []
-        self._drivers: list[str] = []
+        self.chunk_rows = chunk_rows
+        self._buffer: list[tuple[float, ...]] = []
+        self._codes = array("B")
+        self._driver_names: list[str] = []
+        self._spill: IO[bytes] | None = None
+        self._spilled = 0
+        self._csv: IO[str] | None = None
+        self._csv_path: Path | None = None
+        self._csv_writer: Any = None
 
     def clear(self) -> None:
-        """Drop every row."""
-        self._rows.clear()
-        self._drivers.clear()
+        """Drop every row (a memory map taken before stays valid: it keeps its own file)."""
+        self._buffer.clear()
+        self._codes = array("B")
+        self._driver_names.clear()
+        if self._spill is not None:
+            self._spill.close()
+        self._spill = None
+        self._spilled = 0
+        if self._csv is not None:
+            self._csv.close()
+            self._open_csv(self._csv_path)
 
     def append(self, row: tuple[float, ...], driver: str = "controller") -> None:
         """Add one row of ``COLUMNS`` values and who was driving."""
-        self._rows.append(row)
-        self._drivers.append(driver)
+        self._buffer.append(row)
+        try:
+            code = self._driver_names.index(driver)
+        except ValueError:
+            code = len(self._driver_names)
+            self._driver_names.append(driver)
+        self._codes.append(code)
+        if len(self._buffer) >= self.chunk_rows:
+            self._flush()
 
     def __len__(self) -> int:
-        return len(self._rows)
+        return self._spilled + len(self._buffer)
 
     @property
     def drivers(self) -> list[str]:
         """Who issued each row's command."""
-        return list(self._drivers)
+        names = self._driver_names
+        return [names[c] for c in self._codes]
+
+    def _flush(self) -> None:
+        """Move the buffered rows to the temporary file (and the streamed CSV)."""
+        if not self._buffer:
+            return
+        if self._csv_writer is not None:
+            self._write_rows(self._csv_writer, self._buffer, self._spilled)
+        if self._spill is None:
+            self._spill = tempfile.TemporaryFile(prefix="skidsteer-log-")  # noqa: SIM115
+        np.asarray(self._buffer, dtype=np.float64).tofile(self._spill)
+        self._spill.flush()
+        self._spilled += len(self._buffer)
+        self._buffer.clear()
 
     def array(self) -> NDArray[np.float64]:
-        """The rows as an (n, len(COLUMNS)) array."""
-        if not self._rows:
+        """The rows as an (n, len(COLUMNS)) array (a read-only memory map for long logs)."""
+        if not len(self):
             return np.zeros((0, len(COLUMNS)))
-        return np.asarray(self._rows, dtype=np.float64)
+        if self._spill is None:
+            return np.asarray(self._buffer, dtype=np.float64)
+        self._flush()
+        assert self._spill is not None
+        return np.memmap(self._spill, dtype=np.float64, mode="r",
+                         shape=(self._spilled, len(COLUMNS)))
 
     def columns(self) -> dict[str, NDArray[np.float64]]:
         """Each column by name."""
         data = self.array()
         return {name: data[:, i] for i, name in enumerate(COLUMN_NAMES)}
 
+    def stream_csv(self, path: Path) -> None:
+        """Write the log to ``path`` as it grows: the rows so far now, then each chunk.
+
+        :meth:`write_csv` with the same path finishes the file.
+        """
+        self.close()
+        self._open_csv(path)
+        self._write_all(self._csv_writer, upto_buffer=False)
+
+    def _open_csv(self, path: Path | None) -> None:
+        if path is None:
+            return
+        self._csv_path = path
+        self._csv = path.open("w", newline="", encoding="utf-8")
+        self._csv_writer = csv.writer(self._csv)
+        self._csv_writer.writerow([*COLUMN_NAMES, "driver"])
+
+    def _write_rows(self, writer: Any, rows: Iterable[Sequence[float]], first: int) -> None:
+        names, codes = self._driver_names, self._codes
+        for i, row in enumerate(rows, start=first):
+            writer.writerow([*(repr(float(v)) for v in row), names[codes[i]]])
+
+    def _write_all(self, writer: Any, upto_buffer: bool = True) -> None:
+        """Every spilled row (in chunks), then (``upto_buffer``) the buffered ones."""
+        if self._spill is not None and self._spilled:
+            data = np.memmap(self._spill, dtype=np.float64, mode="r",
+                             shape=(self._spilled, len(COLUMNS)))
+            for first in range(0, self._spilled, self.chunk_rows):
+                chunk = data[first:first + self.chunk_rows].tolist()
+                self._write_rows(writer, chunk, first)
+            del data
+        if upto_buffer:
+            self._write_rows(writer, self._buffer, self._spilled)
+
     def write_csv(self, path: Path) -> None:
-        """Write the log with a header row; floats in full ``repr`` precision."""
+        """Write the log with a header row; floats in full ``repr`` precision.
+
+        When the log was streamed to ``path`` (:meth:`stream_csv`), write its last rows
+        and close it.
+        """
+        if self._csv is not None and self._csv_path == path:
+            self._write_rows(self._csv_writer, self._buffer, self._spilled)
+            self._csv.close()
+            self._csv = self._csv_writer = self._csv_path = None
+            return
         with path.open("w", newline="", encoding="utf-8") as handle:
             writer = csv.writer(handle)
             writer.writerow([*COLUMN_NAMES, "driver"])
-            for row, driver in zip(self._rows, self._drivers, strict=True):
-                writer.writerow([*(repr(float(v)) for v in row), driver])
+            self._write_all(writer)
+
+    def close(self) -> None:
+        """Stop streaming to the CSV file (its rows so far stay written)."""
+        if self._csv is not None:
+            self._write_rows(self._csv_writer, self._buffer, self._spilled)
+            self._csv.close()
+        self._csv = self._csv_writer = self._csv_path = None
 
 
 def read_csv(path: Path) -> tuple[dict[str, NDArray[np.float64]], list[str]]:

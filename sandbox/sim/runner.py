@@ -9,18 +9,29 @@ level's duration, then writes into the output folder:
 - ``trajectory.png`` and ``errors.png`` (unless plots are off).
 
 A run that fails midway (a controller that raises or returns a non-finite command)
-stops there and still writes its log and summary.
+stops there and still writes its log and summary. With an output folder the log is
+written as the run goes (``log.csv`` grows row by row, and the rows are not kept in
+memory, see ``sandbox.sim.log``). SIGINT or SIGTERM (``KeyboardInterrupt``) stops a run
+too: its log and summary are written, then :class:`RunInterrupted` is raised.
+
+``summary.json`` records what a rerun needs (``skidsteer run --from summary.json``):
+the resolved level after every ``--set`` (``level_resolved``), the overrides, the
+controller spec and every one of its parameters (from its ``Params`` model), backend,
+seed, run length, the package version and, in a git checkout, the commit.
 """
 
 from __future__ import annotations
 
 import json
+import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from controllers import Controller, controller_params, make_controller
+from controllers.base import resolved_params
+from controllers.plugins import portable_spec, resolve_controller
 from sandbox.sim.metrics import check_criteria, estimate_metrics, tracking_metrics
 from sandbox.sim.simulation import CommandError, Simulation
 from sandbox.world.errors import LevelError
@@ -30,6 +41,14 @@ EXIT_PASSED = 0
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_ABORTED = 3
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM stopped a run; its log and summary were written first."""
+
+    def __init__(self, message: str, result: RunResult) -> None:
+        super().__init__(message)
+        self.result = result
 
 
 @dataclass
@@ -82,6 +101,7 @@ def run_level(
     level_file: str | None = None,
     video: Path | None = None,
     frames_dir: Path | None = None,
+    overrides: list[str] | None = None,
 ) -> RunResult:
     """Run ``level`` headless and (when ``out_dir`` is given) write its outputs.
 
@@ -98,13 +118,20 @@ def run_level(
         level_file: the level's path, recorded in the summary.
         video: also record the overhead camera's view as this .mp4 or .gif.
         frames_dir: also write every camera frame as a PNG, with frames.csv.
+        overrides: the ``--set`` items ``level`` was loaded with, for the summary.
+
+    Raises:
+        RunInterrupted: SIGINT or SIGTERM stopped the run (after its outputs were written).
     """
     if controller is None or isinstance(controller, str):
         name = controller or level.controller.name
-        ctrl = make_controller(name, controller_parameters(level, name, params))
+        merged = controller_parameters(level, name, params)
+        ctrl = make_controller(name, merged)
+        every_param = resolved_params(resolve_controller(name), merged)
     else:
         name = type(controller).__name__
         ctrl = controller
+        every_param = controller_params(ctrl)
     try:
         sim = Simulation(level, backend=backend, seed=seed, duration_s=duration_s)
     except LevelError as exc:  # a backend's check of the level: name the level's file
@@ -123,9 +150,13 @@ def run_level(
         camera = camera_recorder(sim, video, frames_dir)
         camera.capture()
 
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        sim.log.stream_csv(out_dir / "log.csv")
     obs = sim.observation
     bar = _progress_bar(sim.total_steps, level.name) if progress else None
     wall_start = time.perf_counter()
+    interrupted = False
     try:
         while error is None and not sim.done:
             try:
@@ -147,6 +178,7 @@ def run_level(
                 bar.update(50)
     except KeyboardInterrupt:
         error = f"interrupted at t = {sim.time:.3f} s"
+        interrupted = True
     finally:
         wall = time.perf_counter() - wall_start
         if bar is not None:
@@ -154,11 +186,46 @@ def run_level(
         if camera is not None:
             camera.close()
 
-    summary = make_summary(sim, name, controller_params(ctrl), wall, error, level_file)
+    summary = make_summary(sim, name, every_param, wall, error, level_file)
+    summary.update(
+        interrupted=interrupted,
+        controller_spec=portable_spec(name) if isinstance(controller, str | None) else None,
+        overrides=list(overrides or []),
+        level_resolved=level.model_dump(mode="json"),
+    )
+    if out_dir is not None:
+        summary.update(provenance())
     result = RunResult(summary, sim, out_dir)
     if out_dir is not None:
-        result.files = write_outputs(result, out_dir, plots=plots)
+        result.files = write_outputs(result, out_dir, plots=plots and not interrupted)
+    else:
+        sim.log.close()
+    if interrupted:
+        kept = f"; log and summary kept in {out_dir}" if out_dir is not None else ""
+        raise RunInterrupted(f"{error}{kept}", result)
     return result
+
+
+def provenance() -> dict[str, Any]:
+    """The package version and, when it runs from a git checkout, the commit."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        package_version: str | None = version("skidsteer")
+    except PackageNotFoundError:  # pragma: no cover - run from a bare source tree
+        package_version = None
+    source = Path(__file__).resolve().parent.parent.parent
+    commit = None
+    if (source / ".git").exists():
+        try:
+            done = subprocess.run(
+                ["git", "-C", str(source), "rev-parse", "HEAD"],
+                capture_output=True, text=True, timeout=5, check=False,
+            )
+            commit = done.stdout.strip() or None if done.returncode == 0 else None
+        except (OSError, subprocess.SubprocessError):
+            commit = None
+    return {"package_version": package_version, "git_commit": commit}
 
 
 def make_summary(
@@ -215,7 +282,7 @@ def write_outputs(result: RunResult, out_dir: Path, *, plots: bool = True) -> li
     """Write log.csv, summary.json and (optionally) the plots; return the paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
     log_path = out_dir / "log.csv"
-    result.sim.log.write_csv(log_path)
+    result.sim.log.write_csv(log_path)  # finishes the file when it was streamed there
     files = [log_path]
     summary_path = out_dir / "summary.json"
     summary_path.write_text(json.dumps(result.summary, indent=2) + "\n", encoding="utf-8")

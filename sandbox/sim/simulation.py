@@ -32,6 +32,8 @@ from sandbox.backends import Backend, RobotState, make_backend
 from sandbox.sensing.pose import PoseSensor, SensorReading, TruthSensor
 from sandbox.sim.drive import saturate, twist_to_wheels
 from sandbox.sim.log import RunLog
+from sandbox.world import limits
+from sandbox.world.errors import LevelError, SandboxError
 from sandbox.world.level import Level
 from sandbox.world.trajectories import Trajectory, make_trajectory
 from sandbox.world.types import (
@@ -43,6 +45,29 @@ from sandbox.world.types import (
     WheelSpeeds,
     wrap_angle,
 )
+
+
+def check_run(level: Level, seed: int, duration_s: float | None) -> None:
+    """Refuse a seed or run length the run cannot take, before anything is built.
+
+    Raises:
+        SandboxError: ``seed`` or ``duration_s`` (the ``--seed`` and ``--duration``
+            options) is negative, non-finite or too large (``sandbox.world.limits``).
+    """
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= limits.MAX_SEED:
+        raise SandboxError(f"seed (--seed): expected an integer in 0..2**63-1 (got {seed!r})")
+    if duration_s is None:
+        return
+    if isinstance(duration_s, bool) or not isinstance(duration_s, numbers.Real) or not (
+        math.isfinite(duration_s) and duration_s > 0
+    ):
+        raise SandboxError(
+            f"duration_s (--duration): expected a positive finite number [s] (got {duration_s!r})"
+        )
+    timing = level.timing
+    too_large = limits.run_size_problem(duration_s, timing.control_hz, timing.physics_hz)
+    if too_large:
+        raise SandboxError(f"duration_s (--duration): {duration_s} s is {too_large}")
 
 
 class CommandError(ValueError):
@@ -125,14 +150,26 @@ class Simulation:
         self.level = level
         self.backend_name = backend
         self.seed = level.seed if seed is None else seed
-        self.rng = RandomStreams.from_seed(self.seed)
-        self.backend: Backend = make_backend(backend, level, self.rng.backend)
-        self.sensor: PoseSensor = make_sensor(level, self.rng.sensor)
-        self.trajectory: Trajectory = make_trajectory(level.trajectory)
         timing = level.timing
+        duration = timing.duration_s if duration_s is None else duration_s
+        check_run(level, self.seed, duration_s)
+        try:
+            self.trajectory: Trajectory = make_trajectory(level.trajectory)
+        except ValueError as exc:  # a degenerate path: coincident waypoints, a cusp
+            raise LevelError("<level>", "trajectory", str(exc)) from None
+        self.rng = RandomStreams.from_seed(self.seed)
+        try:
+            self.backend: Backend = make_backend(backend, level, self.rng.backend)
+        except SandboxError:
+            raise
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            raise LevelError(
+                "<level>", "robot", f"the {backend} backend cannot simulate this level: "
+                f"{type(exc).__name__}: {exc}",
+            ) from None
+        self.sensor: PoseSensor = make_sensor(level, self.rng.sensor)
         self.control_dt = 1.0 / timing.control_hz
         self.substeps = timing.substeps
-        duration = timing.duration_s if duration_s is None else duration_s
         self.duration_s = duration
         self.total_steps = max(1, round(duration * timing.control_hz))
         self.log = RunLog(self.total_steps)

@@ -15,11 +15,20 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from sandbox.sensing.vision.spec import CameraSpec
+from sandbox.world import limits
 from sandbox.world.errors import LevelError
 from sandbox.world.robot import RobotSpec
+from sandbox.world.strict import raw_problem
 
 SCHEMA_VERSION = 1
 
@@ -35,7 +44,7 @@ class FieldCheckError(ValueError):
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 class Arena(_Model):
@@ -142,8 +151,12 @@ class Timing(_Model):
     """Fixed-step, multi-rate timing."""
 
     duration_s: float = Field(30.0, gt=0, description="Run length [s].")
-    physics_hz: float = Field(500.0, gt=0, description="Physics step rate [Hz].")
-    control_hz: float = Field(50.0, gt=0, description="Controller rate [Hz].")
+    physics_hz: float = Field(
+        500.0, gt=0, le=limits.MAX_PHYSICS_HZ, description="Physics step rate [Hz]."
+    )
+    control_hz: float = Field(
+        50.0, gt=0, le=limits.MAX_CONTROL_HZ, description="Controller rate [Hz]."
+    )
 
     @model_validator(mode="after")
     def _check_rates(self) -> Timing:
@@ -153,6 +166,9 @@ class Timing(_Model):
                 f"physics_hz ({self.physics_hz}) must be a whole multiple of control_hz "
                 f"({self.control_hz})"
             )
+        too_large = limits.run_size_problem(self.duration_s, self.control_hz, self.physics_hz)
+        if too_large:
+            raise FieldCheckError("duration_s", f"{self.duration_s} s is {too_large}")
         return self
 
     @property
@@ -184,7 +200,14 @@ ParamValue = bool | int | float | str
 class ControllerSection(_Model):
     """The level's default controller and its parameters."""
 
-    name: str = Field("feedforward", description="Registered controller name.")
+    name: str = Field(
+        "feedforward",
+        description=(
+            "A registered controller name or an installed plug-in's entry-point name "
+            "(`skidsteer list` shows both). A level file is data and never names code: "
+            "a file or module:Class spec belongs on the command line (--controller)."
+        ),
+    )
     params: dict[str, ParamValue] = Field(
         default_factory=dict, description="Parameters of the default controller, by name."
     )
@@ -192,6 +215,17 @@ class ControllerSection(_Model):
         default_factory=dict,
         description="Per-controller parameters for this level: tuning.<controller> = {...}.",
     )
+
+    @field_validator("name")
+    @classmethod
+    def _check_name(cls, name: str) -> str:
+        if ":" in name or "/" in name or "\\" in name or name.endswith(".py") or not name:
+            raise ValueError(
+                f"expected a registered controller or an installed plug-in name, got "
+                f"{name!r}; a level file cannot load code: give a file or module:Class "
+                "spec on the command line with --controller"
+            )
+        return name
 
 
 class Criteria(_Model):
@@ -235,7 +269,9 @@ class Level(_Model):
     schema_version: Literal[1] = Field(1, description="Level schema version.")
     name: str = Field(description="Short name.")
     description: str = Field("", description="One line: what the level tests.")
-    seed: int = Field(0, ge=0, description="Default random seed (--seed overrides).")
+    seed: int = Field(
+        0, ge=0, le=limits.MAX_SEED, description="Default random seed (--seed overrides)."
+    )
     arena: Arena = Field(default_factory=Arena)
     robot: RobotSpec = Field(default_factory=RobotSpec)
     start: StartPose = Field(description="The robot's start pose (table [start]).")
@@ -263,7 +299,35 @@ class Level(_Model):
                 raise FieldCheckError(
                     f"stones[{i}]", f"({stone.x_m}, {stone.y_m}) m lies outside the arena"
                 )
+        self._check_start_clear()
         return self
+
+    def _check_start_clear(self) -> None:
+        """The robot's footprint at the start overlaps no rock and (walled) no wall."""
+        x, y, theta = self.start_pose_rad
+        half_l, half_w = 0.5 * self.robot.length_m, 0.5 * self.robot.width_m
+        c, s = math.cos(theta), math.sin(theta)
+        if self.arena.walls:
+            for bx, by in ((half_l, half_w), (half_l, -half_w), (-half_l, half_w),
+                           (-half_l, -half_w)):
+                cx, cy = x + c * bx - s * by, y + s * bx + c * by
+                if not (0.0 <= cx <= self.arena.width_m and 0.0 <= cy <= self.arena.height_m):
+                    raise FieldCheckError(
+                        "start", f"the robot's footprint at ({x}, {y}) m crosses the wall "
+                        f"(corner at ({cx:.3f}, {cy:.3f}) m)",
+                    )
+        for i, stone in enumerate(self.stones):
+            if not isinstance(stone, Rock):
+                continue
+            dx, dy = stone.x_m - x, stone.y_m - y
+            bx, by = c * dx + s * dy, -s * dx + c * dy  # the rock's centre in the body frame
+            nearest_x = min(max(bx, -half_l), half_l)
+            nearest_y = min(max(by, -half_w), half_w)
+            if math.hypot(bx - nearest_x, by - nearest_y) < stone.radius_m:
+                raise FieldCheckError(
+                    "start", f"the robot's footprint at ({x}, {y}) m overlaps the rock "
+                    f"stones[{i}] at ({stone.x_m}, {stone.y_m}) m",
+                )
 
     @property
     def start_pose_rad(self) -> tuple[float, float, float]:
@@ -340,6 +404,9 @@ def default_level(overrides: Sequence[str] = (), robot: RobotSpec | None = None)
 
 def validate_level(raw: Mapping[str, Any], source: str = "<level>") -> Level:
     """Validate a level given as a plain mapping (as parsed from TOML)."""
+    problem = raw_problem(Level, raw)
+    if problem is not None:
+        raise LevelError(source, *problem)
     try:
         return Level.model_validate(raw)
     except ValidationError as exc:

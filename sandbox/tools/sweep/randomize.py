@@ -101,8 +101,12 @@ def randomize_overrides(level: Level, seed: int, options: Mapping[str, float]) -
         rng = np.random.default_rng([seed, RANDOMIZE_SALT, index])
         if name == "start_xy_m":
             dx, dy = rng.normal(0.0, amount, 2) if amount > 0 else (0.0, 0.0)
-            x = min(max(level.start.x_m + float(dx), 0.0), width)
-            y = min(max(level.start.y_m + float(dy), 0.0), height)
+            # kept clear of the walls by the footprint's half-diagonal, in any heading
+            margin = 0.5 * math.hypot(level.robot.length_m, level.robot.width_m)
+            if not level.arena.walls:
+                margin = 0.0
+            x = min(max(level.start.x_m + float(dx), margin), width - margin)
+            y = min(max(level.start.y_m + float(dy), margin), height - margin)
             out += [f"start.x_m={x!r}", f"start.y_m={y!r}"]
         elif name == "start_theta_deg":
             d = float(rng.normal(0.0, amount)) if amount > 0 else 0.0
