@@ -429,12 +429,14 @@ def test_play_and_replay_commands_write_the_same_outputs(tmp_path: Path, monkeyp
     code = play_main(["play", str(level), "--backend", "kinematic", "--max-frames", "40",
                       "--record", str(record), "--out", str(tmp_path / "play"),
                       "--set", "timing.duration_s=2", "--no-plots"])
-    assert code == 3  # the session ended (by --max-frames) before the level did
-    assert (tmp_path / "play" / "summary.json").exists()
+    # the session ended by --max-frames before the level did: as asked, so exit 0, and
+    # the summary says it was truncated
+    assert code == 0
+    assert json.loads((tmp_path / "play" / "summary.json").read_text())["truncated"] is True
     level.unlink()  # the replay uses the recorded content, not the file
     code = play_main(["replay", str(record), "--headless", "--out", str(tmp_path / "rep"),
                       "--no-plots"])
-    assert code == 3
+    assert code == 0  # a replay of that truncated session reproduces it
     play_log = (tmp_path / "play" / "log.csv").read_bytes()
     assert play_log == (tmp_path / "rep" / "log.csv").read_bytes()
     assert play_log.count(b"\n") == 1 + 40 * 50 // 60

@@ -40,24 +40,34 @@ def cmd_run(args: argparse.Namespace) -> int:
     from sandbox.sim.runner import run_level
     from sandbox.world.level import load_level
 
-    path = resolve_level(args.level)
-    level = load_level(path, args.set or [])
-    controller = args.controller or level.controller.name
+    if args.from_summary:
+        level, level_file, controller, params, backend, seed, duration, overrides = (
+            _rerun_from(args))
+    else:
+        if not args.level:
+            raise SandboxError("run: give a LEVEL (a file or a shipped level's name) or --from")
+        path = resolve_level(args.level)
+        overrides = list(args.set or [])
+        level = load_level(path, overrides)
+        level_file, controller = str(path), args.controller or level.controller.name
+        params, backend = parse_params(args.param or []), args.backend
+        seed, duration = args.seed, args.duration
     label = controller_label(controller)
     out = check_out_dir(Path(args.out) if args.out else Path("runs") / safe_name(
-        f"{level.name}-{label}-{args.backend}"))
+        f"{level.name}-{label}-{backend}" + ("-rerun" if args.from_summary else "")))
     result = run_level(
         level,
         controller=controller,
-        params=parse_params(args.param or []),
-        backend=args.backend,
-        seed=args.seed,
-        duration_s=args.duration,
+        params=params,
+        backend=backend,
+        seed=seed,
+        duration_s=duration,
         out_dir=out,
         plots=not args.no_plots,
         progress=not args.quiet,
-        level_file=str(path),
+        level_file=level_file,
         video=Path(args.video) if args.video else None,
+        overrides=overrides,
     )
     if not args.quiet:
         print_summary(result.summary, out)
@@ -66,6 +76,42 @@ def cmd_run(args: argparse.Namespace) -> int:
     if result.summary.get("error"):
         print(f"skidsteer: error: {result.summary['error']}", file=sys.stderr)
     return result.exit_code
+
+
+def _rerun_from(args: argparse.Namespace) -> tuple[Any, ...]:
+    """What ``run --from SUMMARY`` reruns: level, file, controller, parameters, backend,
+    seed, duration and overrides, all from a ``summary.json``."""
+    from sandbox.world.level import validate_level
+
+    source = str(args.from_summary)
+    given = [f"--{name}" for name in ("set", "param", "controller", "seed", "duration")
+             if getattr(args, name)]
+    if args.level or given:
+        extra = ", ".join(([args.level] if args.level else []) + given)
+        raise SandboxError(f"--from {source}: takes the level and its settings from the "
+                           f"summary; drop {extra}")
+    try:
+        data = json.loads(Path(source).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SandboxError(f"--from {source}: cannot read: {exc}") from None
+    except json.JSONDecodeError as exc:
+        raise SandboxError(f"--from {source}: not JSON: {exc}") from None
+    keys = ("level_resolved", "controller_spec", "controller_params", "backend", "seed",
+            "duration_s")
+    missing = [k for k in keys if not isinstance(data, dict) or k not in data]
+    if missing:
+        raise SandboxError(f"--from {source}: {', '.join(missing)}: missing (a summary.json "
+                           "written by `skidsteer run` is expected)")
+    if not isinstance(data["controller_spec"], str) or not isinstance(
+            data["controller_params"], dict):
+        raise SandboxError(f"--from {source}: controller_spec: expected a controller spec "
+                           "and a table of parameters")
+    if not isinstance(data["level_resolved"], dict):
+        raise SandboxError(f"--from {source}: level_resolved: expected a table")
+    level = validate_level(data["level_resolved"], source=f"{source}: level_resolved")
+    return (level, data.get("level_file") or source, data["controller_spec"],
+            data["controller_params"], data["backend"], data["seed"], data["duration_s"],
+            list(data.get("overrides") or []))
 
 
 def cmd_list(args: argparse.Namespace) -> int:
@@ -246,7 +292,10 @@ def build_parser() -> argparse.ArgumentParser:
         "errors.png into --out. Exit code 0 when the level's pass criteria hold, 1 when "
         "they do not, 2 on bad input, 3 when the run stopped early.",
     )
-    add_run_options(run)
+    add_run_options(run, level_optional=True)
+    run.add_argument("--from", dest="from_summary", metavar="SUMMARY",
+                     help="rerun a run from its summary.json (level, controller, parameters, "
+                     "backend, seed and duration as recorded): the same log, bit for bit")
     run.add_argument("--out", "-o", metavar="DIR", help="output folder (default: runs/NAME)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     run.add_argument("--video", metavar="FILE", help="record the overhead camera's view "

@@ -101,9 +101,10 @@ def print_summary(summary: dict[str, Any], out: Path) -> None:
     print("\n".join(lines))
 
 
-def add_run_options(parser: argparse.ArgumentParser) -> None:
+def add_run_options(parser: argparse.ArgumentParser, level_optional: bool = False) -> None:
     """LEVEL and the options of every command that runs one level (run, frames, play)."""
-    parser.add_argument("level", help="a level file, or the name of a shipped level")
+    parser.add_argument("level", nargs="?" if level_optional else None,
+                        help="a level file, or the name of a shipped level")
     parser.add_argument("--controller", "-c", help="controller (default: the level's): a "
                         "registered name, path/to/file.py:Class or package.module:Class")
     parser.add_argument("--param", "-p", action="append", metavar="NAME=VALUE",

@@ -5,9 +5,11 @@ simulation is imported when a command runs, and pygame only when a window opens,
 ``replay --headless`` runs without it.
 
 Exit codes are those of ``skidsteer run``: 0 the level's criteria hold, 1 they do not,
-2 bad input (raised as ``SandboxError``, printed by the main entry point), 3 the run
-stopped early (a session ended before the level's duration) or a replay did not
-reproduce its recording's log.
+2 bad input (raised as ``SandboxError``, printed by the main entry point), 3 a replay did
+not reproduce its recording's log, 130 interrupted (SIGINT or SIGTERM: the outputs and
+the recording are written first). A session the user ends before the level's duration
+(Esc, the window's close button, ``--max-frames``) is not a fault: its summary says
+``"truncated": true`` and the criteria are judged on the part that ran.
 """
 
 from __future__ import annotations
@@ -120,16 +122,49 @@ def cmd_play(args: argparse.Namespace) -> int:
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     from sandbox.play.app import PlayApp
 
+    from sandbox.outputs.paths import check_out_dir, check_out_file, safe_name
+
+    out = check_out_dir(Path(args.out) if args.out else Path("runs") / safe_name(
+        f"play-{level.name}"))
+    record = check_out_file(Path(args.record), "--record") if args.record else None
     app = PlayApp(session, manual=args.manual, speed=args.speed,
                   compare=None if args.no_compare else rank_game)
     try:
-        app.run(max_frames=args.max_frames)
+        try:
+            app.run(max_frames=args.max_frames)
+        except KeyboardInterrupt:  # keep the outputs and the recording, then exit 130
+            summary = judge_truncated(session, session.summary())
+            summary["interrupted"] = True
+            _write_and_report(session, summary, None, out, True, record)
+            raise KeyboardInterrupt(f"play session outputs kept in {out}") from None
         result = app.finish()
     finally:
         app.close()
-    out = Path(args.out) if args.out else Path("runs") / f"play-{level.name}"
-    record = Path(args.record) if args.record else None
-    return _write_and_report(session, result.summary, result.game, out, args.no_plots, record)
+    summary = judge_truncated(session, result.summary)
+    code = _write_and_report(session, summary, result.game, out, args.no_plots, record)
+    return 0 if summary["truncated"] and not summary.get("error") else code
+
+
+def judge_truncated(session: Session, summary: dict[str, Any]) -> dict[str, Any]:
+    """Mark a session the user ended early as truncated, judged on the part that ran.
+
+    Ending a session (Esc, the close button, ``--max-frames``) is what the user asked,
+    not a run fault: ``error`` is cleared, ``truncated`` is set, ``criteria_judged``
+    says over how long, and ``passed`` holds when the criteria hold on those steps.
+    """
+    sim = session.sim
+    summary["truncated"] = not sim.done
+    if sim.done:
+        summary["criteria_judged"] = f"on the whole run ({sim.duration_s:g} s)"
+        return summary
+    summary["error"] = None
+    summary["criteria_judged"] = (
+        f"on the {sim.time:.3f} s that ran of the level's {sim.duration_s:g} s"
+    )
+    summary["passed"] = len(sim.log) > 0 and all(
+        c["passed"] for c in summary["criteria"].values()
+    )
+    return summary
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
@@ -154,7 +189,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         finally:
             app.close()
         cursor.drain(session)  # whatever the window did not show, so the outputs are whole
-    summary = session.summary()
+    summary = judge_truncated(session, session.summary())
     game = None
     if recording.manual and not args.no_compare and len(session.sim.log):
         game = rank_game(session, summary)
@@ -164,7 +199,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         print(f"skidsteer: error: the replay's log differs from the one recorded in "
               f"{args.file}", file=sys.stderr)
         return EXIT_DIVERGED
-    return code
+    return 0 if summary["truncated"] and not summary.get("error") else code
 
 
 def _write_and_report(session: Session, summary: dict[str, Any], game: GameResult | None,

@@ -8,6 +8,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from sandbox.cli.options import Parser, int_at_least, positive_float, seed_type
+from sandbox.outputs.paths import check_out_dir, safe_name
 from sandbox.tools.sweep.execute import run_sweep
 from sandbox.tools.sweep.outputs import SweepResult, statistics
 from sandbox.tools.sweep.plan import SweepConfig, parse_grid
@@ -30,9 +32,9 @@ def add_sweep_command(sub: Any) -> argparse.ArgumentParser:
     sweep.add_argument("level", help="a level file, or the name of a shipped level")
     sweep.add_argument("--controller", "-c", help="controller name or FILE.py:CLASS / "
                        "MODULE:CLASS (default: the level's)")
-    sweep.add_argument("--seeds", "-n", type=int, default=1, metavar="N",
+    sweep.add_argument("--seeds", "-n", type=int_at_least(1, 10_000_000), default=1, metavar="N",
                        help="number of seeds (default 1)")
-    sweep.add_argument("--first-seed", type=int, metavar="S",
+    sweep.add_argument("--first-seed", type=seed_type, metavar="S",
                        help="first seed (default: the level's seed)")
     sweep.add_argument("--grid", "-g", action="append", default=[], metavar="KEY=V1,V2,...",
                        help="sweep a level field (dotted path, as --set) or a controller "
@@ -45,18 +47,21 @@ def add_sweep_command(sub: Any) -> argparse.ArgumentParser:
                        help="override a level field for every run")
     sweep.add_argument("--backend", "-b", default="physics",
                        help="simulation backend: physics (default) or kinematic")
-    sweep.add_argument("--duration", type=float, metavar="S", help="run length [s]")
-    sweep.add_argument("--workers", "-j", type=int, default=1, metavar="K",
+    sweep.add_argument("--duration", type=positive_float, metavar="S", help="run length [s]")
+    sweep.add_argument("--workers", "-j", type=int_at_least(1, 1024), default=1, metavar="K",
                        help="worker processes (default 1)")
     sweep.add_argument("--executor", choices=("local", "ray"), default="local",
                        help="local processes (default) or a Ray cluster")
     sweep.add_argument("--ray-address", metavar="ADDR",
-                       help="Ray cluster address (default: RAY_ADDRESS or a local Ray)")
+                       help="Ray cluster address, e.g. ray://HEAD:10001 (default: RAY_ADDRESS "
+                       "or a local Ray)")
+    sweep.add_argument("--ray-timeout", type=positive_float, default=30.0, metavar="S",
+                       help="give up connecting to the Ray cluster after S seconds (default 30)")
     sweep.add_argument("--out", "-o", metavar="DIR",
                        help="output folder (default: runs/sweep-LEVEL-CONTROLLER-BACKEND)")
     sweep.add_argument("--logs", action="store_true",
                        help="also keep every run's log.csv and summary.json (out/runs/)")
-    sweep.add_argument("--batch", type=int, default=0, metavar="N",
+    sweep.add_argument("--batch", type=int_at_least(0, 4096), default=0, metavar="N",
                        help="step up to N runs of a grid point together in one pymunk space "
                        "(physics backend; same results, less time per run)")
     sweep.add_argument("--no-plots", action="store_true", help="skip errors.png")
@@ -75,14 +80,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     path = resolve_level(args.level)
     level = load_level(path, args.set)
     controller = args.controller or level.controller.name
-    out = (Path(args.out) if args.out else
-           Path("runs") / f"sweep-{level.name}-{controller_label(controller)}-{args.backend}")
+    out = check_out_dir(Path(args.out) if args.out else Path("runs") / safe_name(
+        f"sweep-{level.name}-{controller_label(controller)}-{args.backend}"))
     config = SweepConfig(
         level_file=str(path), controller=controller, seeds=args.seeds,
         first_seed=args.first_seed, grid=parse_grid(args.grid),
         randomize=parse_randomize(args.randomize), params=parse_params(args.param),
         overrides=list(args.set), backend=args.backend, duration_s=args.duration,
         workers=args.workers, executor=args.executor, ray_address=args.ray_address,
+        ray_timeout_s=args.ray_timeout,
         out_dir=out, logs=args.logs, plots=not args.no_plots, batch=args.batch,
     )
     result = run_sweep(config, progress=not args.quiet)
@@ -119,7 +125,7 @@ def format_table(result: SweepResult) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m sandbox.tools.sweep``: the ``sweep`` subcommand on its own."""
-    parser = argparse.ArgumentParser(prog="skidsteer")
+    parser = Parser(prog="skidsteer")
     add_sweep_command(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(["sweep", *(sys.argv[1:] if argv is None else argv)])
     try:
@@ -127,5 +133,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SandboxError as exc:
         print(f"skidsteer: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("skidsteer: interrupted", file=sys.stderr)
+        return 130
     return code
 

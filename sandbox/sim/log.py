@@ -106,8 +106,9 @@ class RunLog:
         """Move the buffered rows to the temporary file (and the streamed CSV)."""
         if not self._buffer:
             return
-        if self._csv_writer is not None:
+        if self._csv is not None:
             self._write_rows(self._csv_writer, self._buffer, self._spilled)
+            self._csv.flush()  # whole chunks on disk: an interrupted run keeps them
         if self._spill is None:
             self._spill = tempfile.TemporaryFile(prefix="skidsteer-log-")  # noqa: SIM115
         np.asarray(self._buffer, dtype=np.float64).tofile(self._spill)

@@ -159,7 +159,8 @@ class Simulation:
             raise LevelError("<level>", "trajectory", str(exc)) from None
         self.rng = RandomStreams.from_seed(self.seed)
         try:
-            self.backend: Backend = make_backend(backend, level, self.rng.backend)
+            with np.errstate(over="raise", invalid="raise", divide="raise"):
+                self.backend: Backend = make_backend(backend, level, self.rng.backend)
         except SandboxError:
             raise
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:

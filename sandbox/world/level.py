@@ -300,7 +300,23 @@ class Level(_Model):
                     f"stones[{i}]", f"({stone.x_m}, {stone.y_m}) m lies outside the arena"
                 )
         self._check_start_clear()
+        self._check_robot_scale()
         return self
+
+    def _check_robot_scale(self) -> None:
+        """The robot's mass and sizes lie in the range the simulation is made for."""
+        robot = self.robot
+        for key, value, low, high, unit in (
+            ("mass_kg", robot.mass_kg, limits.MIN_MASS_KG, limits.MAX_MASS_KG, "kg"),
+            ("length_m", robot.length_m, limits.MIN_SIZE_M, limits.MAX_SIZE_M, "m"),
+            ("width_m", robot.width_m, limits.MIN_SIZE_M, limits.MAX_SIZE_M, "m"),
+            ("wheel_radius_m", robot.wheel_radius_m, limits.MIN_SIZE_M, limits.MAX_SIZE_M, "m"),
+            ("track_gauge_m", robot.track_gauge_m, limits.MIN_SIZE_M, limits.MAX_SIZE_M, "m"),
+        ):
+            if not low <= value <= high:
+                raise FieldCheckError(
+                    f"robot.{key}", f"expected {low:g} .. {high:g} {unit} (got {value!r})"
+                )
 
     def _check_start_clear(self) -> None:
         """The robot's footprint at the start overlaps no rock and (walled) no wall."""

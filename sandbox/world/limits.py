@@ -10,6 +10,9 @@ one-line error instead of running on. The limits are generous for the sandbox's 
   (about 450 bytes each in ``log.csv``, so at most about 1 GB of log);
 - ``MAX_PHYSICS_STEPS``: physics steps of one run (about 15 min of wall time on one core
   at the physics backend's typical rate);
+- ``MIN_MASS_KG`` .. ``MAX_MASS_KG`` and ``MIN_SIZE_M`` .. ``MAX_SIZE_M``: the robot's
+  mass and its sizes (length, width, wheel radius, track gauge), the range the
+  friction model and the explicit physics step are made for;
 - ``MAX_SEED``: the largest seed (seeds are recorded in JSON and Parquet as 64-bit
   integers).
 """
@@ -21,6 +24,8 @@ MAX_CONTROL_HZ = 10_000.0
 MAX_CONTROL_STEPS = 2_000_000
 MAX_PHYSICS_STEPS = 50_000_000
 MAX_SEED = 2**63 - 1
+MIN_MASS_KG, MAX_MASS_KG = 1e-3, 1e4
+MIN_SIZE_M, MAX_SIZE_M = 1e-3, 10.0
 LOG_ROW_BYTES = 450
 """A typical ``log.csv`` row [bytes], for the log size quoted in messages."""
 

@@ -8,16 +8,20 @@ from pathlib import Path
 from sandbox.world.errors import LevelError
 
 SOURCE_LEVELS = Path(__file__).resolve().parent.parent.parent / "levels"
+"""The repository's ``levels/`` (the source of truth), in a source checkout."""
+
+PACKAGED_LEVELS = Path(__file__).resolve().parent.parent / "levels"
+"""The copy of ``levels/`` that an installed wheel carries as ``sandbox/levels``."""
 
 
 def level_dirs() -> list[Path]:
-    """Where level names are looked up: ./levels, then the source checkout's levels/.
+    """Where level names are looked up: ./levels, the checkout's or the wheel's levels/.
 
     Paths are relative to the working directory where they can be, so that summaries
     and comparison files name ``levels/x.toml`` rather than a machine's absolute path.
     """
     unique: list[Path] = []
-    for d in (Path("levels"), SOURCE_LEVELS):
+    for d in (Path("levels"), SOURCE_LEVELS, PACKAGED_LEVELS):
         if not d.is_dir() or any(d.resolve() == u.resolve() for u in unique):
             continue
         with contextlib.suppress(ValueError):  # outside the working directory: absolute

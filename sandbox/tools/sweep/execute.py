@@ -135,10 +135,15 @@ def run_task(task: Sequence[SweepJob], batch: bool) -> list[dict[str, Any]]:
 
 
 def _ignore_sigint() -> None:
-    """Worker initialiser: Ctrl-C is the main process's to handle."""
+    """Worker initialiser: Ctrl-C is the main process's to handle; SIGTERM ends a worker.
+
+    (A forked worker inherits the command line's SIGTERM handler, which would turn the
+    pool's ``terminate()`` into a ``KeyboardInterrupt`` inside the worker.)
+    """
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 # ------------------------------------------------------------------------ the sweep
@@ -147,8 +152,10 @@ def _ignore_sigint() -> None:
 def run_sweep(config: SweepConfig, *, progress: bool = False) -> SweepResult:
     """Run a sweep, writing each row to ``sweep.csv`` as its run finishes.
 
-    A ``KeyboardInterrupt`` stops it: the runs still going are abandoned, the finished
-    ones are kept and the summary, Parquet file and plot are written for them.
+    A ``KeyboardInterrupt`` (SIGINT, or SIGTERM through the command line) stops it with
+    every executor, one worker included: the runs still going are abandoned, the
+    finished ones are kept and the summary and Parquet file are written for them (the
+    plot is skipped, to stop at once).
     """
     base, jobs = plan_jobs(config)
     out = config.out_dir
@@ -156,10 +163,10 @@ def run_sweep(config: SweepConfig, *, progress: bool = False) -> SweepResult:
     start = time.perf_counter()
     interrupted = False
     table: CsvRows | None = None
-    if out is not None:
+    stream, stop = _execute(jobs, config)  # before the progress bar's thread starts
+    if out is not None:  # after connecting: a failed connection leaves no empty table
         out.mkdir(parents=True, exist_ok=True)
         table = CsvRows(out / "sweep.csv", columns(config))
-    stream, stop = _execute(jobs, config)  # before the progress bar's thread starts
     bar = _progress(len(jobs), progress, f"{base.name} {config.controller}")
     try:
         for row in stream:
@@ -278,21 +285,29 @@ class _WorkerPool:
 
 def _execute_ray(tasks: Sequence[tuple[SweepJob, ...]], batch: bool,
                  config: SweepConfig) -> Rows:
-    try:
-        import ray
-    except ImportError:
-        raise SweepError("--executor ray needs ray: pip install 'skidsteer[ray]'") from None
-    started = False
-    if not ray.is_initialized():
-        ray.init(address=config.ray_address, log_to_driver=False)
-        started = True
+    from sandbox.tools.sweep.cluster import connect_ray
+
+    ray, started = connect_ray(config.ray_address, config.ray_timeout_s)
+    return _ray_rows(ray, started, tasks, batch)
+
+
+def _ray_rows(ray: Any, started: bool, tasks: Sequence[tuple[SweepJob, ...]],
+              batch: bool) -> Rows:
     remote = ray.remote(num_cpus=1)(run_task)
     pending = [remote.remote(task, batch) for task in tasks]
     try:
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:
-                yield from ray.get(ref)
+                try:
+                    rows = ray.get(ref)
+                except ray.exceptions.RayError as exc:  # e.g. a node that cannot import
+                    lines = [ln for ln in str(exc).splitlines() if ln.strip()]
+                    raise SweepError(
+                        f"a Ray task failed: {lines[-1] if lines else type(exc).__name__}; "
+                        "the rows written so far are kept"
+                    ) from None
+                yield from rows
     finally:
         for ref in pending:
             ray.cancel(ref, force=True)

@@ -183,7 +183,7 @@ def write_outputs(result: SweepResult, base: Level, out: Path) -> list[Path]:
     parquet = write_parquet(result.rows, columns(config), out / "sweep.parquet")
     if parquet is not None:
         files.append(parquet)
-    if config.plots and result.rows:
+    if config.plots and result.rows and not result.interrupted:  # stop at once
         files.append(plot_distributions(result, out / "errors.png"))
     return files
 

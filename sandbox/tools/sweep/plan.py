@@ -171,6 +171,7 @@ class SweepConfig:
         workers: worker processes (1: run in this process).
         executor: ``local`` (processes) or ``ray``.
         ray_address: Ray cluster address (None: ``ray.init()``'s default).
+        ray_timeout_s: how long connecting to the Ray cluster may take [s].
         out_dir: output folder, or None to write nothing.
         logs: also write every run's log.csv and summary.json under ``out_dir/runs``.
         plots: draw ``errors.png``.
@@ -192,6 +193,7 @@ class SweepConfig:
     workers: int = 1
     executor: str = "local"
     ray_address: str | None = None
+    ray_timeout_s: float = 30.0
     out_dir: Path | None = None
     logs: bool = False
     plots: bool = True
@@ -215,6 +217,8 @@ def plan_jobs(config: SweepConfig) -> tuple[Level, list[SweepJob]]:
     from controllers.plugins import portable_spec
     from sandbox.backends import BACKENDS
     from sandbox.sim.runner import controller_parameters
+    from sandbox.sim.simulation import check_run
+    from sandbox.world.limits import MAX_SEED
     from sandbox.world.level import apply_override, validate_level
 
     if config.seeds < 1:
@@ -242,6 +246,11 @@ def plan_jobs(config: SweepConfig) -> tuple[Level, list[SweepJob]]:
     spec = portable_spec(config.controller)
     points = grid_points(config.grid)
     first = base.seed if config.first_seed is None else config.first_seed
+    if first < 0 or first + config.seeds - 1 > MAX_SEED:
+        raise SweepError(
+            f"--first-seed: expected seeds in 0..2**63-1, got {first}..{first + config.seeds - 1}"
+        )
+    check_run(base, first, config.duration_s)  # --duration: positive, finite, not too long
     seeds = list(range(first, first + config.seeds))
     jobs: list[SweepJob] = []
     log_root = config.out_dir / "runs" if (config.logs and config.out_dir) else None
