@@ -15,6 +15,7 @@ class BuildWithLevels(build_py):
     """``build_py`` that also copies ``levels/*.toml`` into ``sandbox/levels/``."""
 
     def run(self) -> None:
+        """Build the package as usual, then add the levels."""
         super().run()
         source = Path(__file__).resolve().parent / "levels"
         target = Path(self.build_lib) / "sandbox" / "levels"

@@ -79,8 +79,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _rerun_from(args: argparse.Namespace) -> tuple[Any, ...]:
-    """What ``run --from SUMMARY`` reruns: level, file, controller, parameters, backend,
-    seed, duration and overrides, all from a ``summary.json``."""
+    """What ``run --from SUMMARY`` reruns, all read from a ``summary.json``.
+
+    Returns level, level file, controller spec, parameters, backend, seed, duration and
+    overrides.
+    """
     from sandbox.world.level import validate_level
 
     source = str(args.from_summary)
@@ -383,7 +386,7 @@ def build_parser() -> argparse.ArgumentParser:
     from sandbox.cli.play import add_play_commands  # neither pygame nor the simulation yet
     from sandbox.cli.sweep import add_sweep_command
 
-    add_play_commands(sub)
+    add_play_commands(sub)  # type: ignore[arg-type]  # a Parser is an ArgumentParser
     add_sweep_command(sub)
     return parser
 

@@ -120,9 +120,8 @@ def cmd_play(args: argparse.Namespace) -> int:
         level_file=str(path), overrides=overrides, manual=args.manual,
     ))
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
-    from sandbox.play.app import PlayApp
-
     from sandbox.outputs.paths import check_out_dir, check_out_file, safe_name
+    from sandbox.play.app import PlayApp
 
     out = check_out_dir(Path(args.out) if args.out else Path("runs") / safe_name(
         f"play-{level.name}"))

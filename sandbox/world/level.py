@@ -161,6 +161,11 @@ class Timing(_Model):
     @model_validator(mode="after")
     def _check_rates(self) -> Timing:
         ratio = self.physics_hz / self.control_hz
+        if not ratio <= 1e6:
+            raise ValueError(
+                f"physics_hz ({self.physics_hz}) must be at most 1e6 times control_hz "
+                f"({self.control_hz})"
+            )
         if ratio < 1.0 or abs(ratio - round(ratio)) > 1e-9:
             raise ValueError(
                 f"physics_hz ({self.physics_hz}) must be a whole multiple of control_hz "

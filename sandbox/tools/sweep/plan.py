@@ -218,8 +218,8 @@ def plan_jobs(config: SweepConfig) -> tuple[Level, list[SweepJob]]:
     from sandbox.backends import BACKENDS
     from sandbox.sim.runner import controller_parameters
     from sandbox.sim.simulation import check_run
-    from sandbox.world.limits import MAX_SEED
     from sandbox.world.level import apply_override, validate_level
+    from sandbox.world.limits import MAX_SEED
 
     if config.seeds < 1:
         raise SweepError(f"--seeds: expected at least 1, got {config.seeds}")
