@@ -23,10 +23,15 @@ ROOT = Path(__file__).resolve().parent.parent
 LEVELS = sorted((ROOT / "levels").glob("*.toml"))
 
 ODD_VALUES = st.one_of(
-    st.booleans(), st.integers(-10**20, 10**20),
-    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=12),
-    st.lists(st.floats(-5, 5), max_size=3), st.just({}), st.just({"x": 1}),
-    st.just([[1.0, 1.0], [1.0, 1.0]]), st.sampled_from([0, -1, 1e308, 1e-308, "../x", ""]),
+    st.booleans(),
+    st.integers(-(10**20), 10**20),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=12),
+    st.lists(st.floats(-5, 5), max_size=3),
+    st.just({}),
+    st.just({"x": 1}),
+    st.just([[1.0, 1.0], [1.0, 1.0]]),
+    st.sampled_from([0, -1, 1e308, 1e-308, "../x", ""]),
 )
 
 
@@ -82,8 +87,9 @@ def mutated_level(draw: Any, tmp: Path) -> tuple[Path, str]:
     return path, ""
 
 
-OPTION_VALUES = st.sampled_from(["-1", "0", "nan", "inf", "1e400", "abc", "", "2", "0.1",
-                                 "9999999999999999999999", "true"])
+OPTION_VALUES = st.sampled_from(
+    ["-1", "0", "nan", "inf", "1e400", "abc", "", "2", "0.1", "9999999999999999999999", "true"]
+)
 
 
 @st.composite
@@ -95,12 +101,25 @@ def command(draw: Any, tmp: Path) -> list[str]:
     cmd = draw(st.sampled_from(["run", "compare", "sweep", "identify", "calibrate"]))
     opt = draw(OPTION_VALUES)
     if cmd == "run":
-        flag = draw(st.sampled_from(["--seed", "--duration", "--backend", "--param",
-                                     "--controller"]))
+        flag = draw(
+            st.sampled_from(["--seed", "--duration", "--backend", "--param", "--controller"])
+        )
         value = {"--param": f"k0={opt}", "--backend": opt or "x"}.get(flag, opt)
         extra = [flag, value] if flag != "--duration" else ["--duration", opt]
-        return ["run", file, "-b", "kinematic", "-q", "--no-plots", "--duration", "0.3",
-                *sets, *extra, "-o", str(tmp / "run")]
+        return [
+            "run",
+            file,
+            "-b",
+            "kinematic",
+            "-q",
+            "--no-plots",
+            "--duration",
+            "0.3",
+            *sets,
+            *extra,
+            "-o",
+            str(tmp / "run"),
+        ]
     if cmd == "compare":
         flag = draw(st.sampled_from(["--seeds", "--controllers", "--param"]))
         value = {"--param": f"k0={opt}"}.get(flag, opt)
@@ -109,23 +128,62 @@ def command(draw: Any, tmp: Path) -> list[str]:
             base += ["-c", "smc1"]
         return [*base, flag, value, "-o", str(tmp / "cmp")]
     if cmd == "sweep":
-        flag = draw(st.sampled_from(["--seeds", "--first-seed", "--workers", "--batch",
-                                     "--grid", "--randomize", "--duration"]))
-        value = {"--grid": f"robot.mu_lat={opt}", "--randomize": f"mu_scale={opt}"}.get(
-            flag, opt)
-        return ["sweep", file, "-b", "kinematic", "-q", "--no-plots", "--duration", "0.3",
-                "--seeds", "1", *sets, flag, value, "-o", str(tmp / "sweep")]
+        flag = draw(
+            st.sampled_from(
+                [
+                    "--seeds",
+                    "--first-seed",
+                    "--workers",
+                    "--batch",
+                    "--grid",
+                    "--randomize",
+                    "--duration",
+                ]
+            )
+        )
+        value = {"--grid": f"robot.mu_lat={opt}", "--randomize": f"mu_scale={opt}"}.get(flag, opt)
+        return [
+            "sweep",
+            file,
+            "-b",
+            "kinematic",
+            "-q",
+            "--no-plots",
+            "--duration",
+            "0.3",
+            "--seeds",
+            "1",
+            *sets,
+            flag,
+            value,
+            "-o",
+            str(tmp / "sweep"),
+        ]
     if cmd == "identify":
         return ["identify", file, *sets]
-    return ["calibrate", file, "--views", draw(st.sampled_from(["1", "0", "-3", "x"])),
-            "--seed", opt, *sets, "-o", str(tmp / "cal.json")]
+    return [
+        "calibrate",
+        file,
+        "--views",
+        draw(st.sampled_from(["1", "0", "-3", "x"])),
+        "--seed",
+        opt,
+        *sets,
+        "-o",
+        str(tmp / "cal.json"),
+    ]
 
 
 def test_no_input_gives_a_traceback(tmp_path_factory: Any, capsys: Any) -> None:
     tmp = tmp_path_factory.mktemp("fuzz")
 
-    @settings(max_examples=1000, derandomize=True, deadline=None, database=None,
-              suppress_health_check=list(HealthCheck))
+    @settings(
+        max_examples=1000,
+        derandomize=True,
+        deadline=None,
+        database=None,
+        suppress_health_check=list(HealthCheck),
+    )
     @given(command(tmp))
     def check(argv: list[str]) -> None:
         code = main(argv)  # an exception escaping here fails the test

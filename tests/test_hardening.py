@@ -41,8 +41,10 @@ BAD = [
     (["run", LINE, "--set", "robot.mass_kg=true"], "robot.mass_kg"),
     (["run", LINE, "--set", "trajectory.speed_mps=inf"], "trajectory.speed_mps"),
     (["run", LINE, "--set", "timing.duration_s=1e9"], "timing.duration_s"),
-    (["run", LINE, "--set", "trajectory={kind='spline', waypoints_m=[[1, 1], [1, 1]]}"],
-     "trajectory"),
+    (
+        ["run", LINE, "--set", "trajectory={kind='spline', waypoints_m=[[1, 1], [1, 1]]}"],
+        "trajectory",
+    ),
     (["run", LINE, "--set", "stones=[{kind='rock', x_m=0.45, y_m=0.5}]"], "start"),
     (["run", LINE, "--set", "start.x_m=0.01"], "start"),
     (["run", LINE, "--set", "controller.name='/tmp/evil.py:Evil'"], "controller.name"),
@@ -64,15 +66,28 @@ def test_out_under_a_file_is_refused_before_the_run(tmp_path: Path, capsys: Any)
     assert code == 2 and "--out" in err and "lies under the file" in err
 
 
-def test_a_level_name_cannot_escape_the_runs_folder(tmp_path: Path, monkeypatch: Any,
-                                                    capsys: Any) -> None:
+def test_a_level_name_cannot_escape_the_runs_folder(
+    tmp_path: Path, monkeypatch: Any, capsys: Any
+) -> None:
     (tmp_path / "work").mkdir()
     monkeypatch.chdir(tmp_path / "work")
-    code, _ = run_cli(["run", LINE, "-q", "--no-plots", "-b", "kinematic", "--duration",
-                       "0.2", "--set", "name='../../escaped'"], capsys)
+    code, _ = run_cli(
+        [
+            "run",
+            LINE,
+            "-q",
+            "--no-plots",
+            "-b",
+            "kinematic",
+            "--duration",
+            "0.2",
+            "--set",
+            "name='../../escaped'",
+        ],
+        capsys,
+    )
     assert code == 1  # ran (0.2 s cannot settle)
-    assert [p.name for p in (tmp_path / "work" / "runs").iterdir()] == [
-        "escaped-smc1-kinematic"]
+    assert [p.name for p in (tmp_path / "work" / "runs").iterdir()] == ["escaped-smc1-kinematic"]
     assert not (tmp_path / "escaped-smc1-kinematic").exists()
 
 
@@ -95,16 +110,48 @@ def test_compare_crash_exits_3_and_says_why(tmp_path: Path, capsys: Any) -> None
         "    def control(self, obs):\n        raise RuntimeError('kaput')\n"
     )
     out = tmp_path / "cmp"
-    code, err = run_cli(["compare", LINE, "-c", f"{plugin}:Boom", "-b", "kinematic", "-q",
-                         "--set", "timing.duration_s=0.5", "-o", str(out)], capsys)
+    code, err = run_cli(
+        [
+            "compare",
+            LINE,
+            "-c",
+            f"{plugin}:Boom",
+            "-b",
+            "kinematic",
+            "-q",
+            "--set",
+            "timing.duration_s=0.5",
+            "-o",
+            str(out),
+        ],
+        capsys,
+    )
     assert code == 3 and "kaput" in err
     assert "kaput" in (out / "comparison.md").read_text()
 
 
 def test_rerun_from_summary_is_bit_identical(tmp_path: Path, capsys: Any) -> None:
     first, again = tmp_path / "a", tmp_path / "b"
-    code = main(["run", LINE, "-q", "--no-plots", "-b", "kinematic", "--duration", "3",
-                 "--seed", "5", "--set", "robot.mu_lat=0.7", "-p", "k0=30", "-o", str(first)])
+    code = main(
+        [
+            "run",
+            LINE,
+            "-q",
+            "--no-plots",
+            "-b",
+            "kinematic",
+            "--duration",
+            "3",
+            "--seed",
+            "5",
+            "--set",
+            "robot.mu_lat=0.7",
+            "-p",
+            "k0=30",
+            "-o",
+            str(first),
+        ]
+    )
     assert code in (0, 1)
     summary = json.loads((first / "summary.json").read_text())
     assert summary["overrides"] == ["robot.mu_lat=0.7"]
@@ -112,12 +159,22 @@ def test_rerun_from_summary_is_bit_identical(tmp_path: Path, capsys: Any) -> Non
     assert summary["controller_spec"] == "smc1"
     assert summary["controller_params"]["k0"] == 30 and "k1" in summary["controller_params"]
     assert summary["package_version"]
-    assert main(["run", "--from", str(first / "summary.json"), "-q", "--no-plots",
-                 "-o", str(again)]) == code
+    assert (
+        main(["run", "--from", str(first / "summary.json"), "-q", "--no-plots", "-o", str(again)])
+        == code
+    )
     assert (first / "log.csv").read_bytes() == (again / "log.csv").read_bytes()
     rerun = json.loads((again / "summary.json").read_text())
-    for key in ("level_resolved", "controller_params", "seed", "backend", "duration_s",
-                "max_position_error_m", "rms_position_error_m", "passed"):
+    for key in (
+        "level_resolved",
+        "controller_params",
+        "seed",
+        "backend",
+        "duration_s",
+        "max_position_error_m",
+        "rms_position_error_m",
+        "passed",
+    ):
         assert rerun[key] == summary[key]
 
 
@@ -139,4 +196,61 @@ def test_streamed_log_equals_the_in_memory_one(tmp_path: Path) -> None:
     assert small.drivers == whole.drivers
     criteria = Criteria()
     assert tracking_metrics(small.columns(), criteria) == tracking_metrics(
-        whole.columns(), criteria)
+        whole.columns(), criteria
+    )
+
+
+def test_a_reference_that_leaves_the_arena_is_a_warning(tmp_path: Path, capsys: Any) -> None:
+    # the line starts at (0.4, 0.5) heading 50 deg at 8 cm/s: it reaches y = 2.7 m (the
+    # far wall) after (2.7 - 0.5) / (0.08 sin 50 deg) = 35.9 s, so 40 s leave the arena
+    code, err = run_cli(["run", LINE, "-q", "--no-plots", "-b", "kinematic", "--duration",
+                         "40", "-o", str(tmp_path / "r")], capsys)
+    assert code in (0, 1)  # it ran
+    assert "warning" in err and "trajectory" in err and "leaves" in err
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert len(summary["warnings"]) == 1
+    code, err = run_cli(["run", LINE, "-q", "--no-plots", "-b", "kinematic", "--duration",
+                         "30", "-o", str(tmp_path / "s")], capsys)
+    assert "warning" not in err  # 30 s: y = 0.5 + 0.08 * 30 * sin 50 deg = 2.34 m, inside
+
+
+def test_unreachable_ray_address_is_one_line_and_exit_2(tmp_path: Path, capsys: Any) -> None:
+    # port 1 on the loopback: nothing listens there, the connection is refused at once
+    out = tmp_path / "sweep"
+    code, err = run_cli(["sweep", LINE, "-b", "kinematic", "-q", "--executor", "ray",
+                         "--ray-address", "ray://127.0.0.1:1", "--ray-timeout", "5",
+                         "-o", str(out)], capsys)
+    assert code == 2 and err.count("\n") == 1
+    assert "--ray-address" in err and "cannot reach 127.0.0.1:1" in err
+    assert not (out / "sweep.csv").exists()  # no empty table left behind
+
+
+def test_ray_connection_that_hangs_gives_up_after_the_timeout(monkeypatch: Any) -> None:
+    import threading
+
+    import ray
+
+    from sandbox.tools.sweep import cluster
+    from sandbox.world.errors import SweepError
+
+    release = threading.Event()
+    monkeypatch.setattr(cluster, "probe", lambda address, timeout_s: None)
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)
+    monkeypatch.setattr(ray, "init", lambda **kwargs: release.wait(30))
+    try:
+        with pytest.raises(SweepError, match="did not connect within 0.2 s"):
+            cluster.connect_ray("ray://head.example:10001", 0.2)
+    finally:
+        release.set()
+
+
+def test_ray_runtime_env_carries_the_package() -> None:
+    import controllers
+    import sandbox
+    from sandbox.tools.sweep.cluster import runtime_env
+
+    env = runtime_env()
+    assert env["py_modules"] == [str(Path(sandbox.__file__).parent),
+                                 str(Path(controllers.__file__).parent)]
+    assert any(r.startswith("pymunk") for r in env["pip"])
+    assert not any("extra ==" in r for r in env["pip"])  # no test or docs extras

@@ -26,8 +26,14 @@ HANG_GUARD_S = 60.0
 
 def start(args: list[str], cwd: Path) -> subprocess.Popen[str]:
     env = {**os.environ, "SDL_VIDEODRIVER": "dummy", "MPLBACKEND": "Agg"}
-    return subprocess.Popen([sys.executable, "-m", "sandbox", *args], cwd=cwd, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "sandbox", *args],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def wait_for(condition: Callable[[], bool], proc: subprocess.Popen[str]) -> None:
@@ -65,8 +71,21 @@ def rows(path: Path) -> list[dict[str, str]]:
 def test_run_keeps_its_log_and_summary(tmp_path: Path, signum: int) -> None:
     out = tmp_path / "run"
     # 10 h simulated: it would run for minutes
-    proc = start(["run", str(ROOT / "levels" / "paper-line.toml"), "-b", "kinematic",
-                  "--duration", "36000", "--no-plots", "-q", "-o", str(out)], tmp_path)
+    proc = start(
+        [
+            "run",
+            str(ROOT / "levels" / "paper-line.toml"),
+            "-b",
+            "kinematic",
+            "--duration",
+            "36000",
+            "--no-plots",
+            "-q",
+            "-o",
+            str(out),
+        ],
+        tmp_path,
+    )
     wait_for(lambda: len(rows(out / "log.csv")) >= 4096, proc)  # a chunk streamed
     stop(proc, signum)
     summary = json.loads((out / "summary.json").read_text())
@@ -79,9 +98,25 @@ def test_run_keeps_its_log_and_summary(tmp_path: Path, signum: int) -> None:
 @pytest.mark.parametrize("workers", [1, 2])
 def test_sweep_keeps_every_finished_row(tmp_path: Path, workers: int) -> None:
     out = tmp_path / "sweep"
-    proc = start(["sweep", str(ROOT / "levels" / "paper-line.toml"), "-b", "kinematic",
-                  "--seeds", "400", "--duration", "4", "--workers", str(workers),
-                  "--no-plots", "-q", "-o", str(out)], tmp_path)
+    proc = start(
+        [
+            "sweep",
+            str(ROOT / "levels" / "paper-line.toml"),
+            "-b",
+            "kinematic",
+            "--seeds",
+            "400",
+            "--duration",
+            "4",
+            "--workers",
+            str(workers),
+            "--no-plots",
+            "-q",
+            "-o",
+            str(out),
+        ],
+        tmp_path,
+    )
     wait_for(lambda: len(rows(out / "sweep.csv")) >= 2, proc)
     stop(proc, signal.SIGINT if workers == 1 else signal.SIGTERM)
     kept = rows(out / "sweep.csv")
@@ -93,9 +128,24 @@ def test_sweep_keeps_every_finished_row(tmp_path: Path, workers: int) -> None:
 
 def test_compare_keeps_its_rows(tmp_path: Path) -> None:
     out = tmp_path / "cmp"
-    proc = start(["compare", str(ROOT / "levels" / "paper-line.toml"), "-c", "smc1,kanayama",
-                  "-b", "kinematic", "--seeds", "500", "--set", "timing.duration_s=2",
-                  "-q", "-o", str(out)], tmp_path)
+    proc = start(
+        [
+            "compare",
+            str(ROOT / "levels" / "paper-line.toml"),
+            "-c",
+            "smc1,kanayama",
+            "-b",
+            "kinematic",
+            "--seeds",
+            "500",
+            "--set",
+            "timing.duration_s=2",
+            "-q",
+            "-o",
+            str(out),
+        ],
+        tmp_path,
+    )
     time.sleep(4.0)  # compare writes nothing until it ends: give it time for some runs
     assert proc.poll() is None
     err = stop(proc, signal.SIGTERM)
@@ -107,8 +157,20 @@ def test_compare_keeps_its_rows(tmp_path: Path) -> None:
 
 def test_play_keeps_its_outputs_and_recording(tmp_path: Path) -> None:
     out, record = tmp_path / "play", tmp_path / "rec.json"
-    proc = start(["play", str(ROOT / "levels" / "paper-line.toml"), "-b", "kinematic",
-                  "--no-compare", "--record", str(record), "-o", str(out)], tmp_path)
+    proc = start(
+        [
+            "play",
+            str(ROOT / "levels" / "paper-line.toml"),
+            "-b",
+            "kinematic",
+            "--no-compare",
+            "--record",
+            str(record),
+            "-o",
+            str(out),
+        ],
+        tmp_path,
+    )
     time.sleep(4.0)  # the window (SDL's dummy driver) runs in real time
     assert proc.poll() is None
     stop(proc, signal.SIGINT)

@@ -69,6 +69,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         video=Path(args.video) if args.video else None,
         overrides=overrides,
     )
+    for warning in result.summary.get("warnings", []):
+        print(f"skidsteer: warning: {level_file}: trajectory: {warning}", file=sys.stderr)
     if not args.quiet:
         print_summary(result.summary, out)
         if args.video:

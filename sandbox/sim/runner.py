@@ -187,7 +187,9 @@ def run_level(
             camera.close()
 
     summary = make_summary(sim, name, every_param, wall, error, level_file)
+    outside = sim.reference_outside_arena()
     summary.update(
+        warnings=[outside] if outside else [],
         interrupted=interrupted,
         controller_spec=portable_spec(name) if isinstance(controller, str | None) else None,
         overrides=list(overrides or []),

@@ -176,6 +176,24 @@ class Simulation:
         self.log = RunLog(self.total_steps)
         self.reset()
 
+    def reference_outside_arena(self, samples: int = 2000) -> str | None:
+        """Where the reference first leaves the arena over the run, or None if it stays in.
+
+        Not an error (a level may aim the reference at a wall on purpose): the runner
+        records it in the summary's ``warnings`` and ``skidsteer run`` prints it. The
+        reference is sampled at up to ``samples`` control steps spread over the run.
+        """
+        arena = self.level.arena
+        stride = max(1, self.total_steps // samples)
+        for k in range(0, self.total_steps + 1, stride):
+            ref = self.trajectory.sample(k * self.control_dt)
+            if not (0.0 <= ref.x <= arena.width_m and 0.0 <= ref.y <= arena.height_m):
+                return (
+                    f"the reference leaves the {arena.width_m:g} x {arena.height_m:g} m arena "
+                    f"at t = {k * self.control_dt:.2f} s, at ({ref.x:.3f}, {ref.y:.3f}) m"
+                )
+        return None
+
     @property
     def step_index(self) -> int:
         """Control steps taken since the reset."""

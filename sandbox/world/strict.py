@@ -29,8 +29,10 @@ def _allows_bool(annotation: Any) -> bool:
 
 def _models(annotation: Any) -> list[type[BaseModel]]:
     return [
-        a for a in _annotation_args(annotation)
-        if isinstance(a, type) and not isinstance(a, types.GenericAlias)
+        a
+        for a in _annotation_args(annotation)
+        if isinstance(a, type)
+        and not isinstance(a, types.GenericAlias)
         and issubclass(a, BaseModel)
     ]
 
@@ -100,9 +102,7 @@ def _value_bool_problem(annotation: Any, value: Any, where: str) -> tuple[str, s
     return None
 
 
-def raw_problem(
-    model: type[BaseModel], data: Mapping[str, Any]
-) -> tuple[str, str] | None:
+def raw_problem(model: type[BaseModel], data: Mapping[str, Any]) -> tuple[str, str] | None:
     """A non-finite number or a misplaced boolean in ``data`` (for ``model``), or None.
 
     >>> from sandbox.world.robot import RobotSpec

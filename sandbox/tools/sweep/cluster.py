@@ -31,8 +31,8 @@ GCS_PORT = 6379
 def split_address(address: str) -> tuple[str, int]:
     """The host and port of a Ray address.
 
-    >>> split_address("ray://head.example:10001"), split_address("10.0.0.5")
-    (('head.example', 10001), ('10.0.0.5', 6379))
+    >>> split_address("ray://head.example:10001"), split_address("head.local")
+    (('head.example', 10001), ('head.local', 6379))
     """
     client = address.startswith("ray://")
     parts = urlsplit(address if "://" in address else f"tcp://{address}")
