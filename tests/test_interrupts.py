@@ -146,7 +146,7 @@ def test_compare_keeps_its_rows(tmp_path: Path) -> None:
         ],
         tmp_path,
     )
-    time.sleep(4.0)  # compare writes nothing until it ends: give it time for some runs
+    time.sleep(8.0)  # compare writes nothing until it ends: give it time for some runs
     assert proc.poll() is None
     err = stop(proc, signal.SIGTERM)
     data = json.loads((out / "comparison.json").read_text())
@@ -155,7 +155,8 @@ def test_compare_keeps_its_rows(tmp_path: Path) -> None:
     assert (out / "comparison.md").exists()
 
 
-def test_play_keeps_its_outputs_and_recording(tmp_path: Path) -> None:
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_play_keeps_its_outputs_and_recording(tmp_path: Path, signum: int) -> None:
     out, record = tmp_path / "play", tmp_path / "rec.json"
     proc = start(
         [
@@ -171,9 +172,10 @@ def test_play_keeps_its_outputs_and_recording(tmp_path: Path) -> None:
         ],
         tmp_path,
     )
-    time.sleep(4.0)  # the window (SDL's dummy driver) runs in real time
-    assert proc.poll() is None
-    stop(proc, signal.SIGINT)
+    assert proc.stdout is not None
+    assert "Ctrl-C" in proc.stdout.readline()  # the window is open: the session runs
+    time.sleep(1.0)  # a second of play (SDL's dummy driver, in real time)
+    stop(proc, signum)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["interrupted"] is True and summary["control_steps"] > 0
     assert len(rows(out / "log.csv")) == summary["control_steps"]

@@ -128,6 +128,8 @@ def cmd_play(args: argparse.Namespace) -> int:
     record = check_out_file(Path(args.record), "--record") if args.record else None
     app = PlayApp(session, manual=args.manual, speed=args.speed,
                   compare=None if args.no_compare else rank_game)
+    print(f"play {level.name}: Esc or closing the window ends the session, Ctrl-C "
+          "interrupts it (outputs kept)", flush=True)
     try:
         try:
             app.run(max_frames=args.max_frames)

@@ -35,8 +35,8 @@ def run_size_problem(duration_s: float, control_hz: float, physics_hz: float) ->
 
     >>> run_size_problem(30.0, 50.0, 500.0) is None
     True
-    >>> run_size_problem(1e9, 50.0, 500.0)[:40]
-    '5e+10 control steps (a log of about 2.2e'
+    >>> run_size_problem(1e9, 50.0, 500.0).split(",")[0]
+    '5e+10 control steps (a log of about 2.25e+04 GB)'
     """
     control_steps = duration_s * control_hz
     physics_steps = duration_s * physics_hz
