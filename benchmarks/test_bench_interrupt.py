@@ -32,9 +32,13 @@ COMMANDS = {
 
 def stop_time(args: list[str], out: Path, signum: int) -> float:
     env = {**os.environ, "SDL_VIDEODRIVER": "dummy", "MPLBACKEND": "Agg"}
-    proc = subprocess.Popen([sys.executable, "-m", "sandbox", *args, "-o", str(out)],
-                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sandbox", *args, "-o", str(out)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(5.0)
     assert proc.poll() is None
     start = time.perf_counter()
@@ -48,9 +52,12 @@ def stop_time(args: list[str], out: Path, signum: int) -> float:
 @pytest.mark.parametrize("name", list(COMMANDS))
 def test_signal_stops_command(benchmark: Any, tmp_path: Path, name: str) -> None:
     signum = signal.SIGTERM if "2" in name else signal.SIGINT
-    elapsed = benchmark.pedantic(stop_time, args=(COMMANDS[name], tmp_path / "out", signum),
-                                 rounds=1, iterations=1)
+    elapsed = benchmark.pedantic(
+        stop_time, args=(COMMANDS[name], tmp_path / "out", signum), rounds=1, iterations=1
+    )
     met = elapsed <= GOAL_S
     benchmark.extra_info.update(stop_s=elapsed, goal_met=met)
-    print(f"\n{name}: stopped {elapsed:.2f} s after {signal.Signals(signum).name} "
-          f"(goal <= {GOAL_S:g} s: {'met' if met else 'MISSED'})")
+    print(
+        f"\n{name}: stopped {elapsed:.2f} s after {signal.Signals(signum).name} "
+        f"(goal <= {GOAL_S:g} s: {'met' if met else 'MISSED'})"
+    )

@@ -203,23 +203,64 @@ def test_streamed_log_equals_the_in_memory_one(tmp_path: Path) -> None:
 def test_a_reference_that_leaves_the_arena_is_a_warning(tmp_path: Path, capsys: Any) -> None:
     # the line starts at (0.4, 0.5) heading 50 deg at 8 cm/s: it reaches y = 2.7 m (the
     # far wall) after (2.7 - 0.5) / (0.08 sin 50 deg) = 35.9 s, so 40 s leave the arena
-    code, err = run_cli(["run", LINE, "-q", "--no-plots", "-b", "kinematic", "--duration",
-                         "40", "-o", str(tmp_path / "r")], capsys)
+    code, err = run_cli(
+        [
+            "run",
+            LINE,
+            "-q",
+            "--no-plots",
+            "-b",
+            "kinematic",
+            "--duration",
+            "40",
+            "-o",
+            str(tmp_path / "r"),
+        ],
+        capsys,
+    )
     assert code in (0, 1)  # it ran
     assert "warning" in err and "trajectory" in err and "leaves" in err
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert len(summary["warnings"]) == 1
-    code, err = run_cli(["run", LINE, "-q", "--no-plots", "-b", "kinematic", "--duration",
-                         "30", "-o", str(tmp_path / "s")], capsys)
+    code, err = run_cli(
+        [
+            "run",
+            LINE,
+            "-q",
+            "--no-plots",
+            "-b",
+            "kinematic",
+            "--duration",
+            "30",
+            "-o",
+            str(tmp_path / "s"),
+        ],
+        capsys,
+    )
     assert "warning" not in err  # 30 s: y = 0.5 + 0.08 * 30 * sin 50 deg = 2.34 m, inside
 
 
 def test_unreachable_ray_address_is_one_line_and_exit_2(tmp_path: Path, capsys: Any) -> None:
     # port 1 on the loopback: nothing listens there, the connection is refused at once
     out = tmp_path / "sweep"
-    code, err = run_cli(["sweep", LINE, "-b", "kinematic", "-q", "--executor", "ray",
-                         "--ray-address", "ray://127.0.0.1:1", "--ray-timeout", "5",
-                         "-o", str(out)], capsys)
+    code, err = run_cli(
+        [
+            "sweep",
+            LINE,
+            "-b",
+            "kinematic",
+            "-q",
+            "--executor",
+            "ray",
+            "--ray-address",
+            "ray://127.0.0.1:1",
+            "--ray-timeout",
+            "5",
+            "-o",
+            str(out),
+        ],
+        capsys,
+    )
     assert code == 2 and err.count("\n") == 1
     assert "--ray-address" in err and "cannot reach 127.0.0.1:1" in err
     assert not (out / "sweep.csv").exists()  # no empty table left behind
@@ -238,7 +279,7 @@ def test_ray_connection_that_hangs_gives_up_after_the_timeout(monkeypatch: Any) 
     monkeypatch.setattr(ray, "is_initialized", lambda: False)
     monkeypatch.setattr(ray, "init", lambda **kwargs: release.wait(30))
     try:
-        with pytest.raises(SweepError, match="did not connect within 0.2 s"):
+        with pytest.raises(SweepError, match=r"did not connect within 0\.2 s"):
             cluster.connect_ray("ray://head.example:10001", 0.2)
     finally:
         release.set()
@@ -250,7 +291,9 @@ def test_ray_runtime_env_carries_the_package() -> None:
     from sandbox.tools.sweep.cluster import runtime_env
 
     env = runtime_env()
-    assert env["py_modules"] == [str(Path(sandbox.__file__).parent),
-                                 str(Path(controllers.__file__).parent)]
+    assert env["py_modules"] == [
+        str(Path(sandbox.__file__).parent),
+        str(Path(controllers.__file__).parent),
+    ]
     assert any(r.startswith("pymunk") for r in env["pip"])
     assert not any("extra ==" in r for r in env["pip"])  # no test or docs extras
