@@ -22,6 +22,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 
 from sandbox.world.errors import ParameterError
 from sandbox.world.robot import RobotSpec
+from sandbox.world.strict import raw_problem
 from sandbox.world.types import Command, Observation
 
 
@@ -58,6 +59,9 @@ def build_controller(name: str, cls: type[Any], params: Mapping[str, Any]) -> Co
             )
         controller: Controller = cls()
     else:
+        found = raw_problem(model, params)
+        if found is not None:
+            raise ParameterError(f"controller {name!r}: parameter {found[0]!r}: {found[1]}")
         try:
             controller = cls(model.model_validate(dict(params)))
         except ValidationError as exc:

@@ -297,3 +297,42 @@ def test_ray_runtime_env_carries_the_package() -> None:
     ]
     assert any(r.startswith("pymunk") for r in env["pip"])
     assert not any("extra ==" in r for r in env["pip"])  # no test or docs extras
+
+
+@pytest.mark.parametrize(("value", "problem"), [("inf", "finite"), ("true", "boolean")])
+def test_controller_parameters_are_finite_numbers(value: str, problem: str, capsys: Any) -> None:
+    code, err = run_cli(["run", LINE, "-q", "-p", f"k0={value}"], capsys)
+    assert code == 2 and "'k0'" in err and problem in err
+
+
+def test_summary_records_parameters_kept_outside_self_params(tmp_path: Path) -> None:
+    plugin = tmp_path / "law.py"
+    plugin.write_text(
+        "from pydantic import BaseModel\n"
+        "from sandbox.world.types import WheelSpeeds\n"
+        "class Law:\n"
+        "    class Params(BaseModel):\n"
+        "        gain: float = 2.0\n"
+        "        mode: str = 'a'\n"
+        "    def __init__(self, p):\n        self._gain = p.gain\n"
+        "    def reset(self, spec, rng):\n        pass\n"
+        "    def control(self, obs):\n        return WheelSpeeds(self._gain, self._gain)\n"
+    )
+    out = tmp_path / "r"
+    args = ["run", LINE, "-q", "--no-plots", "-b", "kinematic", "--duration", "0.5"]
+    main([*args, "-c", f"{plugin}:Law", "-p", "gain=3.5", "-o", str(out)])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["controller_params"] == {"gain": 3.5, "mode": "a"}
+    assert summary["controller_spec"] == f"{plugin.resolve()}:Law"
+    assert main(
+        [
+            "run",
+            "--from",
+            str(out / "summary.json"),
+            "-q",
+            "--no-plots",
+            "-o",
+            str(tmp_path / "again"),
+        ]
+    ) in (0, 1)
+    assert (out / "log.csv").read_bytes() == (tmp_path / "again" / "log.csv").read_bytes()
