@@ -9,13 +9,10 @@ by SIGINT (Ctrl-C) or SIGTERM (what finished is kept).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
-import signal
 import sys
-import threading
 import tomllib
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +24,7 @@ from sandbox.cli.options import (
     print_summary,
     seed_type,
 )
+from sandbox.cli.signals import EXIT_INTERRUPTED, sigterm_as_interrupt
 from sandbox.outputs.paths import check_out_dir, check_out_file, safe_name
 from sandbox.world.errors import SandboxError
 from sandbox.world.shipped import resolve_level, shipped_levels
@@ -41,8 +39,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     from sandbox.world.level import load_level
 
     if args.from_summary:
-        level, level_file, controller, params, backend, seed, duration, overrides = (
-            _rerun_from(args))
+        from sandbox.cli.rerun import rerun_from
+
+        rerun = rerun_from(args)
+        level, level_file, controller = rerun.level, rerun.level_file, rerun.controller
+        params, backend, seed = rerun.params, rerun.backend, rerun.seed
+        duration, overrides = rerun.duration_s, rerun.overrides
     else:
         if not args.level:
             raise SandboxError("run: give a LEVEL (a file or a shipped level's name) or --from")
@@ -78,45 +80,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     if result.summary.get("error"):
         print(f"skidsteer: error: {result.summary['error']}", file=sys.stderr)
     return result.exit_code
-
-
-def _rerun_from(args: argparse.Namespace) -> tuple[Any, ...]:
-    """What ``run --from SUMMARY`` reruns, all read from a ``summary.json``.
-
-    Returns level, level file, controller spec, parameters, backend, seed, duration and
-    overrides.
-    """
-    from sandbox.world.level import validate_level
-
-    source = str(args.from_summary)
-    given = [f"--{name}" for name in ("set", "param", "controller", "seed", "duration")
-             if getattr(args, name)]
-    if args.level or given:
-        extra = ", ".join(([args.level] if args.level else []) + given)
-        raise SandboxError(f"--from {source}: takes the level and its settings from the "
-                           f"summary; drop {extra}")
-    try:
-        data = json.loads(Path(source).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SandboxError(f"--from {source}: cannot read: {exc}") from None
-    except json.JSONDecodeError as exc:
-        raise SandboxError(f"--from {source}: not JSON: {exc}") from None
-    keys = ("level_resolved", "controller_spec", "controller_params", "backend", "seed",
-            "duration_s")
-    missing = [k for k in keys if not isinstance(data, dict) or k not in data]
-    if missing:
-        raise SandboxError(f"--from {source}: {', '.join(missing)}: missing (a summary.json "
-                           "written by `skidsteer run` is expected)")
-    if not isinstance(data["controller_spec"], str) or not isinstance(
-            data["controller_params"], dict):
-        raise SandboxError(f"--from {source}: controller_spec: expected a controller spec "
-                           "and a table of parameters")
-    if not isinstance(data["level_resolved"], dict):
-        raise SandboxError(f"--from {source}: level_resolved: expected a table")
-    level = validate_level(data["level_resolved"], source=f"{source}: level_resolved")
-    return (level, data.get("level_file") or source, data["controller_spec"],
-            data["controller_params"], data["backend"], data["seed"], data["duration_s"],
-            list(data.get("overrides") or []))
 
 
 def cmd_list(args: argparse.Namespace) -> int:
@@ -393,28 +356,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-EXIT_INTERRUPTED = 130
-"""Exit code of a command stopped by SIGINT or SIGTERM (128 + SIGINT, as shells do)."""
-
-
-def _terminate(signum: int, frame: object) -> None:
-    """SIGTERM handler: stop the way Ctrl-C does (``KeyboardInterrupt``)."""
-    raise KeyboardInterrupt
-
-
-@contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """While a command runs, SIGTERM raises ``KeyboardInterrupt`` like SIGINT does."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGTERM, _terminate)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse, dispatch, turn user errors into one line and exit code 2.
 
@@ -423,7 +364,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     try:
-        with _sigterm_as_interrupt():
+        with sigterm_as_interrupt():
             try:
                 args = parser.parse_args(argv)
             except SystemExit as exc:  # --help (0) or a bad option (2), already printed

@@ -27,6 +27,7 @@ from pydantic import (
 from sandbox.sensing.vision.spec import CameraSpec
 from sandbox.world import limits
 from sandbox.world.errors import LevelError
+from sandbox.world.placement import robot_scale_problem, start_problem
 from sandbox.world.robot import RobotSpec
 from sandbox.world.strict import raw_problem
 
@@ -304,51 +305,13 @@ class Level(_Model):
                 raise FieldCheckError(
                     f"stones[{i}]", f"({stone.x_m}, {stone.y_m}) m lies outside the arena"
                 )
-        self._check_start_clear()
-        self._check_robot_scale()
+        blocked = start_problem(self.start_pose_rad, self.robot, self.arena, self.stones)
+        if blocked:
+            raise FieldCheckError("start", blocked)
+        scale = robot_scale_problem(self.robot)
+        if scale:
+            raise FieldCheckError(*scale)
         return self
-
-    def _check_robot_scale(self) -> None:
-        """The robot's mass and sizes lie in the range the simulation is made for."""
-        robot = self.robot
-        for key, value, low, high, unit in (
-            ("mass_kg", robot.mass_kg, limits.MIN_MASS_KG, limits.MAX_MASS_KG, "kg"),
-            ("length_m", robot.length_m, limits.MIN_SIZE_M, limits.MAX_SIZE_M, "m"),
-            ("width_m", robot.width_m, limits.MIN_SIZE_M, limits.MAX_SIZE_M, "m"),
-            ("wheel_radius_m", robot.wheel_radius_m, limits.MIN_SIZE_M, limits.MAX_SIZE_M, "m"),
-            ("track_gauge_m", robot.track_gauge_m, limits.MIN_SIZE_M, limits.MAX_SIZE_M, "m"),
-        ):
-            if not low <= value <= high:
-                raise FieldCheckError(
-                    f"robot.{key}", f"expected {low:g} .. {high:g} {unit} (got {value!r})"
-                )
-
-    def _check_start_clear(self) -> None:
-        """The robot's footprint at the start overlaps no rock and (walled) no wall."""
-        x, y, theta = self.start_pose_rad
-        half_l, half_w = 0.5 * self.robot.length_m, 0.5 * self.robot.width_m
-        c, s = math.cos(theta), math.sin(theta)
-        if self.arena.walls:
-            for bx, by in ((half_l, half_w), (half_l, -half_w), (-half_l, half_w),
-                           (-half_l, -half_w)):
-                cx, cy = x + c * bx - s * by, y + s * bx + c * by
-                if not (0.0 <= cx <= self.arena.width_m and 0.0 <= cy <= self.arena.height_m):
-                    raise FieldCheckError(
-                        "start", f"the robot's footprint at ({x}, {y}) m crosses the wall "
-                        f"(corner at ({cx:.3f}, {cy:.3f}) m)",
-                    )
-        for i, stone in enumerate(self.stones):
-            if not isinstance(stone, Rock):
-                continue
-            dx, dy = stone.x_m - x, stone.y_m - y
-            bx, by = c * dx + s * dy, -s * dx + c * dy  # the rock's centre in the body frame
-            nearest_x = min(max(bx, -half_l), half_l)
-            nearest_y = min(max(by, -half_w), half_w)
-            if math.hypot(bx - nearest_x, by - nearest_y) < stone.radius_m:
-                raise FieldCheckError(
-                    "start", f"the robot's footprint at ({x}, {y}) m overlaps the rock "
-                    f"stones[{i}] at ({stone.x_m}, {stone.y_m}) m",
-                )
 
     @property
     def start_pose_rad(self) -> tuple[float, float, float]:
