@@ -127,17 +127,26 @@ def test_sweep_keeps_every_finished_row(tmp_path: Path, workers: int) -> None:
 
 
 def test_compare_keeps_its_rows(tmp_path: Path) -> None:
-    out = tmp_path / "cmp"
+    out, marker = tmp_path / "cmp", tmp_path / "started"
+    plugin = tmp_path / "marked.py"  # feedforward that leaves a mark: the runs have begun
+    plugin.write_text(
+        "from pathlib import Path\n"
+        "from controllers.feedforward import Feedforward\n"
+        "class Marked(Feedforward):\n"
+        "    def control(self, obs):\n"
+        f"        Path({str(marker)!r}).touch()\n"
+        "        return super().control(obs)\n"
+    )
     proc = start(
         [
             "compare",
             str(ROOT / "levels" / "paper-line.toml"),
             "-c",
-            "smc1,kanayama",
+            f"{plugin}:Marked",
             "-b",
             "kinematic",
             "--seeds",
-            "500",
+            "5000",
             "--set",
             "timing.duration_s=2",
             "-q",
@@ -146,11 +155,11 @@ def test_compare_keeps_its_rows(tmp_path: Path) -> None:
         ],
         tmp_path,
     )
-    time.sleep(8.0)  # compare writes nothing until it ends: give it time for some runs
-    assert proc.poll() is None
+    wait_for(marker.exists, proc)
+    time.sleep(2.0)  # runs of 100 kinematic steps: many finish in that time
     err = stop(proc, signal.SIGTERM)
     data = json.loads((out / "comparison.json").read_text())
-    assert 0 < len(data["runs"]) < 1000
+    assert 0 < len(data["runs"]) < 5000
     assert f"{len(data['runs'])} finished runs kept" in err
     assert (out / "comparison.md").exists()
 

@@ -414,7 +414,8 @@ def test_spline_arc_length_matches_an_independent_quadrature(name: str) -> None:
 def test_spline_rejects_degenerate_waypoints(
     waypoints: list[tuple[float, float]], closed: bool, match: str
 ) -> None:
-    spec = SplineTrajectory(kind="spline", waypoints_m=waypoints, closed=closed)
+    # built without validation: the level schema refuses a NaN itself, the builder too
+    spec = SplineTrajectory.model_construct(kind="spline", waypoints_m=waypoints, closed=closed)
     with pytest.raises(ValueError, match=match):
         make_trajectory(spec)
 

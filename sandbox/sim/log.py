@@ -6,10 +6,13 @@ time t, what the controller saw, and the command it gave in answer.
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import signal
 import tempfile
+import threading
 from array import array
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any
 
@@ -59,7 +62,7 @@ class RunLog:
     def __init__(self, capacity: int = 0, chunk_rows: int = 4096) -> None:
         self.capacity = capacity
         self.chunk_rows = chunk_rows
-        self._buffer: list[tuple[float, ...]] = []
+        self._buffer: list[tuple[tuple[float, ...], int]] = []
         self._codes = array("B")
         self._driver_names: list[str] = []
         self._spill: IO[bytes] | None = None
@@ -82,14 +85,17 @@ class RunLog:
             self._open_csv(self._csv_path)
 
     def append(self, row: tuple[float, ...], driver: str = "controller") -> None:
-        """Add one row of ``COLUMNS`` values and who was driving."""
-        self._buffer.append(row)
+        """Add one row of ``COLUMNS`` values and who was driving.
+
+        The row and its driver go in together (one list append), so a ``KeyboardInterrupt``
+        between two statements here never leaves them out of step.
+        """
         try:
             code = self._driver_names.index(driver)
         except ValueError:
             code = len(self._driver_names)
             self._driver_names.append(driver)
-        self._codes.append(code)
+        self._buffer.append((row, code))
         if len(self._buffer) >= self.chunk_rows:
             self._flush()
 
@@ -100,28 +106,40 @@ class RunLog:
     def drivers(self) -> list[str]:
         """Who issued each row's command."""
         names = self._driver_names
-        return [names[c] for c in self._codes]
+        return [names[c] for c in self._codes] + [names[c] for _, c in self._buffer]
+
+    @property
+    def _rows(self) -> list[tuple[float, ...]]:
+        """The buffered rows (not yet in the temporary file)."""
+        return [row for row, _ in self._buffer]
 
     def _flush(self) -> None:
-        """Move the buffered rows to the temporary file (and the streamed CSV)."""
+        """Move the buffered rows to the temporary file (and the streamed CSV).
+
+        SIGINT and SIGTERM wait while it runs (they are blocked, then delivered), so an
+        interrupt never leaves a chunk half written.
+        """
         if not self._buffer:
             return
-        if self._csv is not None:
-            self._write_rows(self._csv_writer, self._buffer, self._spilled)
-            self._csv.flush()  # whole chunks on disk: an interrupted run keeps them
-        if self._spill is None:
-            self._spill = tempfile.TemporaryFile(prefix="skidsteer-log-")  # noqa: SIM115
-        np.asarray(self._buffer, dtype=np.float64).tofile(self._spill)
-        self._spill.flush()
-        self._spilled += len(self._buffer)
-        self._buffer.clear()
+        with _signals_deferred():
+            rows = self._rows
+            if self._csv is not None:
+                self._write_rows(self._csv_writer, rows, self._spilled)
+                self._csv.flush()  # whole chunks on disk: an interrupted run keeps them
+            if self._spill is None:
+                self._spill = tempfile.TemporaryFile(prefix="skidsteer-log-")  # noqa: SIM115
+            np.asarray(rows, dtype=np.float64).tofile(self._spill)
+            self._spill.flush()
+            self._codes.extend(c for _, c in self._buffer)
+            self._spilled += len(self._buffer)
+            self._buffer.clear()
 
     def array(self) -> NDArray[np.float64]:
         """The rows as an (n, len(COLUMNS)) array (a read-only memory map for long logs)."""
         if not len(self):
             return np.zeros((0, len(COLUMNS)))
         if self._spill is None:
-            return np.asarray(self._buffer, dtype=np.float64)
+            return np.asarray(self._rows, dtype=np.float64)
         self._flush()
         assert self._spill is not None
         return np.memmap(self._spill, dtype=np.float64, mode="r",
@@ -150,9 +168,11 @@ class RunLog:
         self._csv_writer.writerow([*COLUMN_NAMES, "driver"])
 
     def _write_rows(self, writer: Any, rows: Iterable[Sequence[float]], first: int) -> None:
-        names, codes = self._driver_names, self._codes
+        names, spilled = self._driver_names, self._spilled
+        codes = self._codes
         for i, row in enumerate(rows, start=first):
-            writer.writerow([*(repr(float(v)) for v in row), names[codes[i]]])
+            code = codes[i] if i < spilled else self._buffer[i - spilled][1]
+            writer.writerow([*(repr(float(v)) for v in row), names[code]])
 
     def _write_all(self, writer: Any, upto_buffer: bool = True) -> None:
         """Every spilled row (in chunks), then (``upto_buffer``) the buffered ones."""
@@ -164,7 +184,7 @@ class RunLog:
                 self._write_rows(writer, chunk, first)
             del data
         if upto_buffer:
-            self._write_rows(writer, self._buffer, self._spilled)
+            self._write_rows(writer, self._rows, self._spilled)
 
     def write_csv(self, path: Path) -> None:
         """Write the log with a header row; floats in full ``repr`` precision.
@@ -173,7 +193,7 @@ class RunLog:
         and close it.
         """
         if self._csv is not None and self._csv_path == path:
-            self._write_rows(self._csv_writer, self._buffer, self._spilled)
+            self._write_rows(self._csv_writer, self._rows, self._spilled)
             self._csv.close()
             self._csv = self._csv_writer = self._csv_path = None
             return
@@ -185,9 +205,23 @@ class RunLog:
     def close(self) -> None:
         """Stop streaming to the CSV file (its rows so far stay written)."""
         if self._csv is not None:
-            self._write_rows(self._csv_writer, self._buffer, self._spilled)
+            self._write_rows(self._csv_writer, self._rows, self._spilled)
             self._csv.close()
         self._csv = self._csv_writer = self._csv_path = None
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Block SIGINT and SIGTERM for the block (main thread only); pending ones follow."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    deferred = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, deferred)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def read_csv(path: Path) -> tuple[dict[str, NDArray[np.float64]], list[str]]:

@@ -187,6 +187,8 @@ def run_level(
             camera.close()
 
     summary = make_summary(sim, name, every_param, wall, error, level_file)
+    if interrupted:  # the signal may have come between a step's log row and its advance
+        summary["control_steps"] = len(sim.log)
     outside = sim.reference_outside_arena()
     summary.update(
         warnings=[outside] if outside else [],
