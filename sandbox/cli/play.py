@@ -194,7 +194,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
     game = None
     if recording.manual and not args.no_compare and len(session.sim.log):
         game = rank_game(session, summary)
-    out = Path(args.out) if args.out else Path("runs") / f"replay-{session.level.name}"
+    from sandbox.outputs.paths import check_out_dir, safe_name
+
+    out = check_out_dir(Path(args.out) if args.out else Path("runs") / safe_name(
+        f"replay-{session.level.name}"))
     code = _write_and_report(session, summary, game, out, args.no_plots, None)
     if not replay_matches(session, recording):
         print(f"skidsteer: error: the replay's log differs from the one recorded in "
