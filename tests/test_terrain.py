@@ -114,7 +114,7 @@ BAD_PATCHES = [
      "same point"),
     ("points_m = [[0.2, 0.2], [0.8, 0.2], [0.8, 0.8], [0.5, 0.2]]",  # a corner on edge 0
      "terrain[1].points_m", "edges 0 and 2 cross or touch"),
-    ("points_m = [[0.2, 0.2], [0.8, 0.2], [nan, 0.8]]", "terrain[1].points_m", "finite"),
+    ("points_m = [[0.2, 0.2], [0.8, 0.2], [nan, 0.8]]", "terrain[1].points_m[2][0]", "finite"),
     ("points_m = [[0.2, 0.2], [0.5, 0.5], [0.8, 0.8]]", "terrain[1].points_m",
      "fold back"),
     ("points_m = [[0.2, 0.2], [0.8, 0.2], [0.8, 2.9]]", "terrain[1].points_m[2]",
