@@ -27,7 +27,7 @@ import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from controllers import Controller, controller_params, make_controller
 from controllers.base import resolved_params
@@ -36,6 +36,9 @@ from sandbox.sim.metrics import check_criteria, estimate_metrics, tracking_metri
 from sandbox.sim.simulation import CommandError, Simulation
 from sandbox.world.errors import LevelError
 from sandbox.world.level import Level
+
+if TYPE_CHECKING:
+    from sandbox.outputs.video import FrameFormat
 
 EXIT_PASSED = 0
 EXIT_FAILED = 1
@@ -101,6 +104,7 @@ def run_level(
     level_file: str | None = None,
     video: Path | None = None,
     frames_dir: Path | None = None,
+    frame_format: FrameFormat | None = None,
     overrides: list[str] | None = None,
 ) -> RunResult:
     """Run ``level`` headless and (when ``out_dir`` is given) write its outputs.
@@ -118,6 +122,7 @@ def run_level(
         level_file: the level's path, recorded in the summary.
         video: also record the overhead camera's view as this .mp4 or .gif.
         frames_dir: also write every camera frame as a PNG, with frames.csv.
+        frame_format: how to write those frames (None: PNG at the default level).
         overrides: the ``--set`` items ``level`` was loaded with, for the summary.
 
     Raises:
@@ -147,7 +152,7 @@ def run_level(
     if video is not None or frames_dir is not None:
         from sandbox.outputs.video import camera_recorder  # OpenCV only when it is needed
 
-        camera = camera_recorder(sim, video, frames_dir)
+        camera = camera_recorder(sim, video, frames_dir, frame_format)
         camera.capture()
 
     if out_dir is not None:

@@ -26,7 +26,7 @@ from pydantic import (
 
 from sandbox.sensing.vision.spec import CameraSpec
 from sandbox.world import limits
-from sandbox.world.errors import LevelError
+from sandbox.world.errors import FieldCheckError, LevelError
 from sandbox.world.placement import robot_scale_problem, start_problem
 from sandbox.world.robot import RobotSpec
 from sandbox.world.strict import raw_problem
@@ -35,14 +35,6 @@ from sandbox.world.terrain import TerrainPatch
 SCHEMA_VERSION = 1
 
 Point = tuple[float, float]
-
-
-class FieldCheckError(ValueError):
-    """A cross-field check failed at ``key`` (a dotted path relative to the model)."""
-
-    def __init__(self, key: str, problem: str) -> None:
-        super().__init__(problem)
-        self.key = key
 
 
 class _Model(BaseModel):
@@ -154,7 +146,7 @@ class Timing(_Model):
 
     duration_s: float = Field(30.0, gt=0, description="Run length [s].")
     physics_hz: float = Field(
-        500.0, gt=0, le=limits.MAX_PHYSICS_HZ, description="Physics step rate [Hz]."
+        100.0, gt=0, le=limits.MAX_PHYSICS_HZ, description="Physics step rate [Hz]."
     )
     control_hz: float = Field(
         50.0, gt=0, le=limits.MAX_CONTROL_HZ, description="Controller rate [Hz]."
