@@ -309,6 +309,11 @@ class Level(_Model):
                         _format_loc(("terrain", i, "points_m", j)),
                         f"corner ({x}, {y}) m lies outside the {width} x {height} m arena",
                     )
+        for key, value in _numbers(self.trajectory.model_dump(), "trajectory"):
+            if abs(value) > limits.MAX_MAGNITUDE:
+                raise FieldCheckError(
+                    key, f"expected at most {limits.MAX_MAGNITUDE:g} in size (got {value!r})"
+                )
         blocked = start_problem(self.start_pose_rad, self.robot, self.arena, self.stones)
         if blocked:
             raise FieldCheckError("start", blocked)
@@ -321,6 +326,20 @@ class Level(_Model):
     def start_pose_rad(self) -> tuple[float, float, float]:
         """The start pose as (x [m], y [m], theta [rad])."""
         return (self.start.x_m, self.start.y_m, math.radians(self.start.theta_deg))
+
+
+def _numbers(node: Any, path: str) -> Iterable[tuple[str, float]]:
+    """Every number in a dumped model, with its key path (for the magnitude limit)."""
+    if isinstance(node, bool):
+        return
+    if isinstance(node, int | float):
+        yield path, float(node)
+    elif isinstance(node, dict):
+        for key, value in node.items():
+            yield from _numbers(value, f"{path}.{key}")
+    elif isinstance(node, list | tuple):
+        for i, value in enumerate(node):
+            yield from _numbers(value, f"{path}[{i}]")
 
 
 # --------------------------------------------------------------------------- loading

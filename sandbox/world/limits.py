@@ -13,6 +13,8 @@ one-line error instead of running on. The limits are generous for the sandbox's 
 - ``MIN_MASS_KG`` .. ``MAX_MASS_KG`` and ``MIN_SIZE_M`` .. ``MAX_SIZE_M``: the robot's
   mass and its sizes (length, width, wheel radius, track gauge), the range the
   friction model and the explicit physics step are made for;
+- ``MAX_MAGNITUDE``: the largest size of any number of a reference trajectory (metres,
+  m/s, seconds, degrees): a course a million units across cannot be simulated;
 - ``MAX_SEED``: the largest seed (seeds are recorded in JSON and Parquet as 64-bit
   integers).
 """
@@ -24,6 +26,7 @@ MAX_CONTROL_HZ = 10_000.0
 MAX_CONTROL_STEPS = 2_000_000
 MAX_PHYSICS_STEPS = 50_000_000
 MAX_SEED = 2**63 - 1
+MAX_MAGNITUDE = 1e6
 MIN_MASS_KG, MAX_MASS_KG = 1e-3, 1e4
 MIN_SIZE_M, MAX_SIZE_M = 1e-3, 10.0
 LOG_ROW_BYTES = 450
