@@ -7,9 +7,11 @@ without ``--headless``) stop with a one-line error (exit code 2) instead of runn
 invisible window; ``play --headless`` runs one on purpose (scripts).
 
 Exit codes are those of ``skidsteer run``: 0 the level's criteria hold, 1 they do not,
-2 bad input (raised as ``SandboxError``, printed by the main entry point), 3 the run
-stopped early (a session ended before the level's duration) or a replay did not
-reproduce its recording's log.
+2 bad input (raised as ``SandboxError``, printed by the main entry point), 3 a replay did
+not reproduce its recording's log, 130 interrupted (SIGINT or SIGTERM: the outputs and
+the recording are written first). A session the user ends before the level's duration
+(Esc, the window's close button, ``--max-frames``) is not a fault: its summary says
+``"truncated": true`` and the criteria are judged on the part that ran.
 """
 
 from __future__ import annotations
@@ -144,28 +146,61 @@ def cmd_play(args: argparse.Namespace) -> int:
         backend=args.backend, seed=args.seed, duration_s=args.duration,
         level_file=str(path), overrides=overrides, manual=args.manual,
     ))
+    from sandbox.outputs.paths import check_out_dir, check_out_file, safe_name
     from sandbox.play.app import PlayApp
     from sandbox.play.capture import WindowRecorder
 
+    out = check_out_dir(Path(args.out) if args.out else Path("runs") / safe_name(
+        f"play-{level.name}"))
+    record = check_out_file(Path(args.record), "--record") if args.record else None
     scores = None if args.no_scores else _high_scores()
     ghost = _ghost(args, session, scores, screen)
     app = PlayApp(session, manual=args.manual, speed=args.speed,
                   compare=None if args.no_compare else rank_game, screen=screen,
                   ghost=ghost, scores=scores if args.manual else None, player_name=args.name,
                   video=None if video is None else WindowRecorder(video))
+    print(f"play {level.name}: Esc or closing the window ends the session, Ctrl-C "
+          "interrupts it (outputs kept)", flush=True)
     try:
-        app.run(max_frames=args.max_frames)
+        try:
+            app.run(max_frames=args.max_frames)
+        except KeyboardInterrupt:  # keep the outputs and the recording, then exit 130
+            summary = judge_truncated(session, session.summary())
+            summary["interrupted"] = True
+            _write_and_report(session, summary, None, out, True, record)
+            raise KeyboardInterrupt(f"play session outputs kept in {out}") from None
         result = app.finish()
     finally:
         app.close()
     if video is not None:
         print(f"video -> {video}")
-    out = Path(args.out) if args.out else Path("runs") / f"play-{level.name}"
-    record = Path(args.record) if args.record else None
-    code = _write_and_report(session, result.summary, result.game, out, args.no_plots, record)
+    summary = judge_truncated(session, result.summary)
+    code = _write_and_report(session, summary, result.game, out, args.no_plots, record)
     if result.scores:
         print("\n".join(result.scores))
-    return code
+    return 0 if summary["truncated"] and not summary.get("error") else code
+
+
+def judge_truncated(session: Session, summary: dict[str, Any]) -> dict[str, Any]:
+    """Mark a session the user ended early as truncated, judged on the part that ran.
+
+    Ending a session (Esc, the close button, ``--max-frames``) is what the user asked,
+    not a run fault: ``error`` is cleared, ``truncated`` is set, ``criteria_judged``
+    says over how long, and ``passed`` holds when the criteria hold on those steps.
+    """
+    sim = session.sim
+    summary["truncated"] = not sim.done
+    if sim.done:
+        summary["criteria_judged"] = f"on the whole run ({sim.duration_s:g} s)"
+        return summary
+    summary["error"] = None
+    summary["criteria_judged"] = (
+        f"on the {sim.time:.3f} s that ran of the level's {sim.duration_s:g} s"
+    )
+    summary["passed"] = len(sim.log) > 0 and all(
+        c["passed"] for c in summary["criteria"].values()
+    )
+    return summary
 
 
 def _calibrate_with_notice(level: Level, screen: Any) -> None:
@@ -234,17 +269,20 @@ def cmd_replay(args: argparse.Namespace) -> int:
         finally:
             app.close()
         cursor.drain(session)  # whatever the window did not show, so the outputs are whole
-    summary = session.summary()
+    summary = judge_truncated(session, session.summary())
     game = None
     if recording.manual and not args.no_compare and len(session.sim.log):
         game = rank_game(session, summary)
-    out = Path(args.out) if args.out else Path("runs") / f"replay-{session.level.name}"
+    from sandbox.outputs.paths import check_out_dir, safe_name
+
+    out = check_out_dir(Path(args.out) if args.out else Path("runs") / safe_name(
+        f"replay-{session.level.name}"))
     code = _write_and_report(session, summary, game, out, args.no_plots, None)
     if not replay_matches(session, recording):
         print(f"skidsteer: error: the replay's log differs from the one recorded in "
               f"{args.file}", file=sys.stderr)
         return EXIT_DIVERGED
-    return code
+    return 0 if summary["truncated"] and not summary.get("error") else code
 
 
 def _write_and_report(session: Session, summary: dict[str, Any], game: GameResult | None,
