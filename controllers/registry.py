@@ -42,3 +42,28 @@ CONTROLLERS.add(
     "first-strategy SMC on the unicycle point x_ICRv, identified-ICR wheel mapping, lag lead",
 )
 
+CONTROLLERS.add(
+    "pure-pursuit",
+    "controllers.pure_pursuit:PurePursuit",
+    "Coulter 1992 pure pursuit towards a goal a lookahead ahead on the reference",
+)
+CONTROLLERS.add(
+    "stanley",
+    "controllers.stanley:Stanley",
+    "Thrun et al. 2006 heading plus cross-track law on a virtual bicycle",
+)
+CONTROLLERS.add(
+    "lqr",
+    "controllers.lqr:Lqr",
+    "discrete LQR on the linearised tracking errors, gain-scheduled on u_d",
+)
+CONTROLLERS.add(
+    "mpc",
+    "controllers.mpc:Mpc",
+    "linear time-varying MPC over 1 s with wheel speed and acceleration limits (OSQP)",
+)
+CONTROLLERS.add(
+    "icr-adaptive",
+    "controllers.icr_adaptive:IcrAdaptive",
+    "icr-smc with the ICRs estimated online by an EKF (Pentzer et al. 2014)",
+)

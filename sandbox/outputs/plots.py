@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -118,6 +119,39 @@ def plot_errors(sim: Simulation, summary: dict[str, Any], path: Path) -> Path:
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=8, loc="upper right")
     ax1.set_title(f"{level.name}: {summary['controller']} on {summary['backend']}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def plot_extras(sim: Simulation, summary: dict[str, Any], path: Path) -> Path:
+    """The controller's own log columns over time: ``controller.png``.
+
+    A column ``name`` with a companion ``name_var`` (its variance) is drawn with a band of
+    two standard deviations; every column gets its own panel.
+    """
+    cols = sim.log.columns()
+    names = [n for n in sim.log.extra_names
+             if not (n.endswith("_var") and n[:-4] in sim.log.extra_names)]
+    t = cols["t"]
+    fig, axes = plt.subplots(len(names), 1, figsize=(7.0, 1.8 + 1.6 * len(names)), dpi=110,
+                             sharex=True, squeeze=False)
+    for ax, name in zip(axes[:, 0], names, strict=True):
+        ax.plot(t, cols[name], color="tab:blue", lw=1.2, label=name)
+        var = cols.get(f"{name}_var")
+        if var is not None:
+            std = np.sqrt(np.maximum(var, 0.0))
+            ax.fill_between(t, cols[name] - 2 * std, cols[name] + 2 * std, color="tab:blue",
+                            alpha=0.2, lw=0, label="+-2 sigma")
+        ax.set_ylabel(name, fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+    axes[-1, 0].set_xlabel("time [s]")
+    axes[0, 0].set_title(
+        f"{sim.level.name}: {summary['controller']} on {summary['backend']}, controller state",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

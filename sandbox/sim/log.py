@@ -2,6 +2,12 @@
 
 One row per control step, taken *before* the step's command is applied: the state at
 time t, what the controller saw, and the command it gave in answer.
+
+A controller may add columns of its own (an estimator's state, say): a class attribute
+``log_columns`` of (name, description) pairs and a method ``log_values()`` returning one
+float per column after each control step. The runner records them with
+:meth:`RunLog.set_extra_columns` and :meth:`RunLog.append_extras`; they follow the
+standard columns in the CSV.
 """
 
 from __future__ import annotations
@@ -49,11 +55,32 @@ class RunLog:
         self.capacity = capacity
         self._rows: list[tuple[float, ...]] = []
         self._drivers: list[str] = []
+        self._extra_names: tuple[str, ...] = ()
+        self._extras: list[tuple[float, ...]] = []
 
     def clear(self) -> None:
-        """Drop every row."""
+        """Drop every row (the extra columns' names stay)."""
         self._rows.clear()
         self._drivers.clear()
+        self._extras.clear()
+
+    def set_extra_columns(self, names: tuple[str, ...]) -> None:
+        """Declare a controller's extra columns (before the first row)."""
+        self._extra_names = tuple(names)
+        self._extras.clear()
+
+    def append_extras(self, values: tuple[float, ...]) -> None:
+        """Add the extra columns' values of the last appended row."""
+        if len(values) != len(self._extra_names):
+            raise ValueError(
+                f"expected {len(self._extra_names)} extra log values, got {len(values)}"
+            )
+        self._extras.append(tuple(float(v) for v in values))
+
+    @property
+    def extra_names(self) -> tuple[str, ...]:
+        """The names of the controller's extra columns."""
+        return self._extra_names
 
     def append(self, row: tuple[float, ...], driver: str = "controller") -> None:
         """Add one row of ``COLUMNS`` values and who was driving."""
@@ -77,15 +104,26 @@ class RunLog:
     def columns(self) -> dict[str, NDArray[np.float64]]:
         """Each column by name."""
         data = self.array()
-        return {name: data[:, i] for i, name in enumerate(COLUMN_NAMES)}
+        out = {name: data[:, i] for i, name in enumerate(COLUMN_NAMES)}
+        extras = self._extra_array()
+        out.update({name: extras[:, i] for i, name in enumerate(self._extra_names)})
+        return out
+
+    def _extra_array(self) -> NDArray[np.float64]:
+        """The extra columns, NaN where a row has none (a run that stopped mid-step)."""
+        out = np.full((len(self._rows), len(self._extra_names)), np.nan)
+        if self._extras:
+            out[: len(self._extras)] = np.asarray(self._extras[: len(self._rows)])
+        return out
 
     def write_csv(self, path: Path) -> None:
         """Write the log with a header row; floats in full ``repr`` precision."""
         with path.open("w", newline="", encoding="utf-8") as handle:
             writer = csv.writer(handle)
-            writer.writerow([*COLUMN_NAMES, "driver"])
-            for row, driver in zip(self._rows, self._drivers, strict=True):
-                writer.writerow([*(repr(float(v)) for v in row), driver])
+            writer.writerow([*COLUMN_NAMES, *self._extra_names, "driver"])
+            extras = self._extra_array()
+            for row, extra, driver in zip(self._rows, extras, self._drivers, strict=True):
+                writer.writerow([*(repr(float(v)) for v in (*row, *extra)), driver])
 
 
 def read_csv(path: Path) -> tuple[dict[str, NDArray[np.float64]], list[str]]:

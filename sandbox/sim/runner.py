@@ -3,7 +3,8 @@
 ``run_level`` steps a :class:`~sandbox.sim.simulation.Simulation` with a controller until the
 level's duration, then writes into the output folder:
 
-- ``log.csv``: one row per control step (columns in ``sandbox.sim.log.COLUMNS``);
+- ``log.csv``: one row per control step (columns in ``sandbox.sim.log.COLUMNS``, then
+  the controller's own ``log_columns`` if it declares any);
 - ``summary.json``: the run's identity, timing and error figures, the criteria and
   ``passed``; ``error`` holds the message when the run stopped early;
 - ``trajectory.png`` and ``errors.png`` (unless plots are off).
@@ -123,6 +124,9 @@ def run_level(
         camera = camera_recorder(sim, video, frames_dir)
         camera.capture()
 
+    extra_columns = tuple(name for name, _ in getattr(ctrl, "log_columns", ()))
+    log_values = getattr(ctrl, "log_values", None) if extra_columns else None
+    sim.log.set_extra_columns(extra_columns)
     obs = sim.observation
     bar = _progress_bar(sim.total_steps, level.name) if progress else None
     wall_start = time.perf_counter()
@@ -134,7 +138,14 @@ def run_level(
                 error = f"controller {name!r} raised at t = {sim.time:.3f} s: {exc!r}"
                 break
             try:
+                extras = log_values() if log_values is not None else None
+            except Exception as exc:  # a user's controller may raise anything
+                error = f"controller {name!r} raised in log_values at t = {sim.time:.3f} s: {exc!r}"
+                break
+            try:
                 obs = sim.step(command)
+                if extras is not None:
+                    sim.log.append_extras(extras)
             except CommandError as exc:
                 error = f"controller {name!r} at t = {sim.time:.3f} s: {exc}"
                 break
@@ -228,6 +239,10 @@ def write_outputs(result: RunResult, out_dir: Path, *, plots: bool = True) -> li
 
         files.append(plot_trajectory(result.sim, result.summary, out_dir / "trajectory.png"))
         files.append(plot_errors(result.sim, result.summary, out_dir / "errors.png"))
+        if result.sim.log.extra_names:
+            from sandbox.outputs.plots import plot_extras
+
+            files.append(plot_extras(result.sim, result.summary, out_dir / "controller.png"))
     return files
 
 
