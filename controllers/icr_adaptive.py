@@ -101,16 +101,16 @@ class IcrAdaptive(IcrSmc):
         """The gains of ``icr-smc`` plus the filter's noise levels and gates."""
 
         pose_std_m: float = Field(
-            0.002, gt=0, le=1.0, description="Position measurement noise s_p [m]."
+            0.001, gt=0, le=1.0, description="Position measurement noise s_p [m]."
         )
         heading_std_rad: float = Field(
             0.01, gt=0, le=1.0, description="Heading measurement noise s_th [rad]."
         )
         speed_noise_mps: float = Field(
-            0.02, gt=0, le=1.0, description="Model error of the body speed q_v [m/s]."
+            0.005, gt=0, le=1.0, description="Model error of the body speed q_v [m/s]."
         )
         yaw_noise_radps: float = Field(
-            0.05, gt=0, le=10.0, description="Model error of the yaw rate q_r [rad/s]."
+            0.01, gt=0, le=10.0, description="Model error of the yaw rate q_r [rad/s]."
         )
         icr_walk: float = Field(
             0.003, ge=0, le=1.0, description="Random walk q_icr of the ICRs [m/sqrt(s)]."

@@ -295,7 +295,7 @@ class Mpc:
         solver = self._solver
         solver.update(q=lin, l=lower, u=upper, Ax=values[self._order])
         solver.warm_start(x=np.concatenate([pred[1:].ravel(), plan.ravel()]))
-        result = solver.solve()
+        result = solver.solve(raise_error=False)
         self.last_status = str(result.info.status)
         x = result.x
         if x is None or not np.all(np.isfinite(x)):

@@ -130,7 +130,8 @@ def test_smc2_heading_follows_its_law_and_eq18_breaks_the_surge_surface() -> Non
         np.mean(mapping_gap[ok] ** 2))
 
 
-CONVERGING = ["smc1", "kanayama", "icr-smc"]
+CONVERGING = ["smc1", "kanayama", "icr-smc", "pure-pursuit", "stanley", "lqr", "mpc",
+              "icr-adaptive"]
 
 
 @pytest.mark.parametrize("backend", ["kinematic", "physics"])
