@@ -111,6 +111,7 @@ class Mpc:
         self._x = np.zeros(0)
         self._y = np.zeros(0)
         self._order = np.zeros(0, dtype=np.int64)
+        self._pending: tuple[Array, float, int] = (np.zeros((0, 2)), 0.0, 0)
         self.last_status = ""
 
     def reset(self, spec: RobotSpec, rng: np.random.Generator) -> None:
@@ -229,29 +230,21 @@ class Mpc:
     def _constraint_values(self, a: Array, b: Array) -> Array:
         """The constraint matrix's values in the pattern's (row, col) order of _setup."""
         n = len(a)
-        out: list[Array] = []
-        for k in range(n):
-            for i in range(3):
-                out.append(np.array([1.0]))
-                if k > 0:
-                    out.append(-a[k, i])
-                out.append(-b[k, i])
-        nw = 2 * n
-        tail = np.ones(3 * nw - 2)
-        tail_idx = 0
-        for m in range(nw):
-            tail[tail_idx] = 1.0
-            tail[tail_idx + 1] = 1.0
-            tail_idx += 2
-            if m >= 2:
-                tail[tail_idx] = -1.0
-                tail_idx += 1
-        return np.concatenate([*out, tail, np.ones(nw)])
+        block = np.concatenate([np.ones((n, 3, 1)), -a, -b], axis=2)  # per row: 1, -A, -B
+        tail = np.ones(3 * 2 * n - 2 + 2 * n)
+        steps = np.arange(2, 2 * n)  # the -w_{k-1} entries of the step rows
+        tail[2 * 2 + 3 * (steps - 2) + 2] = -1.0
+        return np.concatenate([block[0][:, [0, 4, 5]].ravel(), block[1:].ravel(), tail])
 
     # ------------------------------------------------------------------ control
 
     def control(self, obs: Observation) -> WheelSpeeds:
         """Solve the QP and apply the first wheel speeds."""
+        self.prepare(obs)
+        return self.solve()
+
+    def prepare(self, obs: Observation) -> None:
+        """Linearise along the shifted plan and load this step's QP into the solver."""
         p = self.params
         n = p.horizon_steps
         h = p.horizon_s / n
@@ -295,7 +288,14 @@ class Mpc:
         solver = self._solver
         solver.update(q=lin, l=lower, u=upper, Ax=values[self._order])
         solver.warm_start(x=np.concatenate([pred[1:].ravel(), plan.ravel()]))
-        result = solver.solve(raise_error=False)
+        self._pending = (plan, first, nx)
+
+    def solve(self) -> WheelSpeeds:
+        """Solve the loaded QP (OSQP, warm-started) and return the first wheel speeds."""
+        assert self._solver is not None
+        plan, first, nx = self._pending
+        n = self.params.horizon_steps
+        result = self._solver.solve(raise_error=False)
         self.last_status = str(result.info.status)
         x = result.x
         if x is None or not np.all(np.isfinite(x)):
