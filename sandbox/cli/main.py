@@ -300,11 +300,13 @@ def build_parser() -> argparse.ArgumentParser:
     frm.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     frm.set_defaults(func=cmd_frames)
 
+    from sandbox.cli.leaderboard import add_leaderboard_command
     from sandbox.cli.play import add_play_commands  # neither pygame nor the simulation yet
     from sandbox.cli.sweep import add_sweep_command
 
     add_play_commands(sub)
     add_sweep_command(sub)
+    add_leaderboard_command(sub)
     return parser
 
 

@@ -199,6 +199,17 @@ def _execute(jobs: Sequence[SweepJob], config: SweepConfig) -> tuple[Rows, Calla
     return pool.rows(), pool.stop
 
 
+def execute_jobs(jobs: Sequence[SweepJob], *, workers: int = 1, executor: str = "local",
+                 ray_address: str | None = None) -> tuple[Rows, Callable[[], None]]:
+    """Run jobs of any levels and controllers as a sweep runs its own (the leaderboard's).
+
+    Returns the rows in completion order and a stopper.
+    """
+    config = SweepConfig(level_file="", controller="", workers=workers, executor=executor,
+                         ray_address=ray_address)
+    return _execute(jobs, config)
+
+
 # ------------------------------------------------------------------------ executors
 
 
