@@ -97,33 +97,39 @@ def _mean(values: list[Any]) -> float | None:
     return float(np.mean(clean))
 
 
+def _worst(values: list[Any]) -> float | None:
+    """The largest value (every table column is worse when larger); None if any is None."""
+    if not values or any(v is None for v in values):
+        return None
+    return float(max(values))
+
+
 def comparison_markdown(runs: Sequence[CompareRun], backend: str, command: str) -> str:
-    """``comparison.md``: one table per level; several seeds are averaged (worst pass)."""
+    """``comparison.md``: one table per level; with several seeds, mean and worst of each."""
     lines = [f"# Controller comparison ({backend} backend)", "", f"Regenerate: `{command}`", ""]
     for level in dict.fromkeys(r.level for r in runs):
         level_runs = [r for r in runs if r.level == level]
         seeds = sorted({r.seed for r in level_runs})
+        several = len(seeds) > 1
         lines.append(f"## {level}")
         lines.append("")
-        if len(seeds) > 1:
-            lines.append(f"Means over seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} runs each); "
-                         "'passed' counts the runs that passed.")
+        if several:
+            lines.append(f"Seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} runs each): each cell is "
+                         "the mean over the seeds, then the worst seed in brackets; 'passed' "
+                         "counts the runs that passed.")
             lines.append("")
-        header = ["controller", *(label for _, label, _ in TABLE_COLUMNS)]
-        if len(seeds) > 1:
-            header.append("worst max err after settle [cm]")
-        header.append("passed")
+        header = ["controller", *(label for _, label, _ in TABLE_COLUMNS), "passed"]
         lines.append("| " + " | ".join(header) + " |")
         lines.append("|" + "---|" * len(header))
         for name in dict.fromkeys(r.controller for r in level_runs):
             mine = [r for r in level_runs if r.controller == name]
             cells = [name]
             for key, _, scale in TABLE_COLUMNS:
-                cells.append(_fmt(_mean([r.summary.get(key) for r in mine]), scale))
-            if len(seeds) > 1:
-                worst = [r.summary.get("max_position_error_after_settle_m") for r in mine]
-                known = [float(w) for w in worst if w is not None]
-                cells.append(_fmt(max(known) if len(known) == len(worst) else None, 100.0))
+                values = [r.summary.get(key) for r in mine]
+                cell = _fmt(_mean(values), scale)
+                if several:
+                    cell += f" ({_fmt(_worst(values), scale)})"
+                cells.append(cell)
             passed = sum(bool(r.summary["passed"]) for r in mine)
             cells.append(f"{passed}/{len(mine)}" if len(mine) > 1 else ("yes" if passed else "NO"))
             lines.append("| " + " | ".join(cells) + " |")
@@ -134,7 +140,12 @@ def comparison_markdown(runs: Sequence[CompareRun], backend: str, command: str) 
 
 
 def plot_overlays(runs: Sequence[CompareRun], out_dir: Path) -> list[Path]:
-    """One figure per level: every controller's position and heading errors over time."""
+    """One figure per level: every controller's position and heading errors over time.
+
+    One colour per controller. With several seeds every seed is a thin line of its
+    controller's colour and the median over the seeds a thick one, which carries the
+    legend entry; so the legend names each colour once, whatever the number of seeds.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -142,25 +153,52 @@ def plot_overlays(runs: Sequence[CompareRun], out_dir: Path) -> list[Path]:
 
     paths = []
     for level in dict.fromkeys(r.level for r in runs):
-        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7.5, 5.8), dpi=110, sharex=True)
-        for run in (r for r in runs if r.level == level):
-            label = run.controller if run.seed == runs[0].seed else None
-            line, = ax1.plot(run.t, 100 * run.position_error, lw=1.1, label=label)
-            ax2.plot(run.t, np.degrees(run.heading_error), lw=1.0, color=line.get_color())
-        ax1.set_ylabel("position error [cm]")
-        ax1.set_yscale("symlog", linthresh=1.0)
-        ax1.grid(alpha=0.3)
-        ax1.legend(fontsize=8, loc="upper right")
-        ax1.set_title(f"{level}: tracking errors", fontsize=10)
-        ax2.set_ylabel("heading error [deg]")
-        ax2.set_xlabel("time [s]")
-        ax2.grid(alpha=0.3)
-        fig.tight_layout()
+        fig = overlay_figure(level, [r for r in runs if r.level == level])
         path = out_dir / f"{level}-errors.png"
         fig.savefig(path)
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+def overlay_figure(level: str, level_runs: Sequence[CompareRun]) -> Any:
+    """The overlay figure of one level's runs (a matplotlib Figure; see plot_overlays)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colours = [f"C{i}" for i in range(10)]  # the default cycle
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7.5, 5.8), dpi=110, sharex=True)
+    for i, name in enumerate(dict.fromkeys(r.controller for r in level_runs)):
+        mine = [r for r in level_runs if r.controller == name]
+        colour = colours[i % len(colours)]
+        if len(mine) == 1:
+            run = mine[0]
+            ax1.plot(run.t, 100 * run.position_error, lw=1.1, color=colour, label=name)
+            ax2.plot(run.t, np.degrees(run.heading_error), lw=1.0, color=colour)
+            continue
+        for run in mine:
+            ax1.plot(run.t, 100 * run.position_error, lw=0.5, alpha=0.35, color=colour)
+            ax2.plot(run.t, np.degrees(run.heading_error), lw=0.5, alpha=0.35,
+                     color=colour)
+        n = min(len(r.t) for r in mine)  # a run that stopped early is shorter
+        t = mine[0].t[:n]
+        pos = np.median([r.position_error[:n] for r in mine], axis=0)
+        head = np.median([r.heading_error[:n] for r in mine], axis=0)
+        ax1.plot(t, 100 * pos, lw=1.4, color=colour,
+                 label=f"{name} (median of {len(mine)} seeds; thin: each seed)")
+        ax2.plot(t, np.degrees(head), lw=1.2, color=colour)
+    ax1.set_ylabel("position error [cm]")
+    ax1.set_yscale("symlog", linthresh=1.0)
+    ax1.grid(alpha=0.3)
+    ax1.legend(fontsize=8, loc="upper right")
+    ax1.set_title(f"{level}: tracking errors", fontsize=10)
+    ax2.set_ylabel("heading error [deg]")
+    ax2.set_xlabel("time [s]")
+    ax2.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
 
 
 def junit_xml(runs: Sequence[CompareRun], backend: str) -> str:

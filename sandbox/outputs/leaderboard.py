@@ -176,8 +176,7 @@ def plot_heatmap(board: Sequence[Standing], path: Path) -> Path:
                      for s in board], dtype=float)
     fig, ax = plt.subplots(figsize=(max(5.0, 2.5 + 0.75 * len(levels)), 1.8 + 0.42 * len(board)),
                            dpi=110)
-    cmap = matplotlib.colormaps["RdYlGn_r"].copy()
-    cmap.set_bad("0.75")
+    cmap = matplotlib.colormaps["RdYlGn_r"].with_extremes(bad="0.75")
     image = ax.imshow(np.ma.masked_invalid(data), cmap=cmap, aspect="auto",
                       norm=LogNorm(vmin=0.1, vmax=10.0))
     for i, s in enumerate(board):
