@@ -233,3 +233,15 @@ def test_bad_parameters_raise(name: str, params: dict[str, Any]) -> None:
 def test_classes_are_the_registered_ones() -> None:
     assert isinstance(make_controller("pure-pursuit"), PurePursuit)
     assert isinstance(make_controller("mpc"), Mpc)
+
+
+@pytest.mark.parametrize("name", ["mpc", "icr-adaptive"])
+def test_stateful_controllers_are_deterministic(name: str) -> None:
+    """Same level, controller and seed: bit-identical logs (the warm starts, the filter)."""
+    level = load_level(LEVELS / "paper-circle-stones.toml")
+    logs = [run_level(level, controller=name, seed=3, duration_s=4.0, plots=False).sim.log
+            for _ in range(2)]
+    first, second = (log.columns() for log in logs)
+    assert first.keys() == second.keys()
+    for key in first:
+        assert np.array_equal(first[key], second[key], equal_nan=True), key
