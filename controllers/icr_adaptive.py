@@ -32,7 +32,8 @@ heading innovation wrapped to [-pi, pi). Two gates:
 
 The estimates feed :class:`~controllers.icr.IcrSmc`'s law at every step (its unicycle
 point x_ICRv and its ICR wheel mapping); they start from the ICRs identified on the
-robot's own spec (the start terrain) or the ones given. Estimates and variances are the
+robot's own spec (the start terrain) at the reference's speed and turn rate, or from the
+ones given. Estimates and variances are the
 controller's log columns (``log.csv``).
 """
 
@@ -135,11 +136,11 @@ class IcrAdaptive(IcrSmc):
         self._d = 0.095
 
     def reset(self, spec: RobotSpec, rng: np.random.Generator) -> None:
-        """Start the filter at the initial ICRs (identified unless given)."""
+        """Forget the filter; it starts at the first step, from the initial ICRs."""
         super().reset(spec, rng)
         p = self.params
         self._d = spec.track_gauge_m
-        self._s = np.array([0.0, 0.0, 0.0, *self._icr])
+        self._s = np.zeros(6)
         self._p = np.diag([1.0, 1.0, 1.0, *([p.icr_initial_std_m**2] * 3)])
         self._wheels = None
         self._started = False
@@ -161,8 +162,9 @@ class IcrAdaptive(IcrSmc):
     def _filter(self, obs: Observation) -> None:
         p = self.params
         z = np.array(obs.pose, dtype=np.float64)
-        if not self._started:  # the first measurement sets the pose
-            self._s[:3] = z
+        if not self._started:  # the first measurement sets the pose; the ICRs start from
+            self._s[:3] = z  # the parameters, else from those identified at the regime
+            self._s[3:] = self._find_icr(obs)
             self._p[:3, :3] = np.diag([p.pose_std_m**2, p.pose_std_m**2, p.heading_std_rad**2])
             self._started = True
             self._wheels = obs.wheel_speeds
