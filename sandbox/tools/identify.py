@@ -2,8 +2,8 @@
 
 Martínez et al. 2005 (IJRR 24(10)) and Mandow et al. 2007 (IROS) describe a skid-steer
 robot by three instantaneous centres of rotation: those of the left and right tracks,
-at y_ICRl > 0 > y_ICRr, and that of the body, at x_ICRv. In the body frame (x forward,
-y left):
+at y_ICRl > 0 > y_ICRr, and that of the body, at x_ICRv. In the frame of docs/paper.md,
+kinematic models (body x forward, y left):
 
     r = (V_r - V_l) / (y_ICRl - y_ICRr)
     u = (V_r y_ICRl - V_l y_ICRr) / (y_ICRl - y_ICRr)
@@ -18,7 +18,8 @@ which gives per manoeuvre i
     r_i y_ICRl = u_i - V_l,i,   r_i y_ICRr = u_i - V_r,i,   -r_i x_ICRv = v_i,
 
 three decoupled linear least-squares problems (a straight run, r = 0, carries no
-information about them). The effective-gauge factor is chi = (y_ICRl - y_ICRr) / d.
+information about them). The effective-gauge factor is chi = (y_ICRl - y_ICRr) / d
+(Martínez et al. 2005, IJRR 24(10); Mandow et al. 2007, IROS).
 
 The ICRs of a real track move with speed and turn radius (inertia loads the tracks
 sideways in a fast turn), so the fit is made where the robot will run: by default at the
