@@ -61,6 +61,7 @@ nav:
   - Architecture: architecture.md
   - The paper: paper.md
   - Reproduction: reproduction.md
+  - Leaderboard: leaderboard.md
   - Contributing: contributing.md
   - Changelog: changelog.md
   - API reference:
