@@ -40,7 +40,9 @@ that starts ahead of its reference and facing away finds reversing along the pat
 cheaper, over one second, than turning round, and tracks the line backwards for ever
 (a local optimum of the non-convex problem that the linearisation cannot leave).
 
-w_{-1} = w_prev is the previous command. The constraint matrix keeps one sparsity pattern,
+w_{-1} = w_prev is the previous command. OSQP meets the constraints to its tolerance; the
+first wheel speeds are then clipped to the first move's limits, so the applied command
+meets them exactly. The constraint matrix keeps one sparsity pattern,
 so each step only updates its values, the linear cost and the bounds, and OSQP starts
 from the previous solution shifted by one step. The first wheel speeds are applied.
 """
@@ -303,6 +305,9 @@ class Mpc:
             self._plan = plan
         else:
             self._plan = np.asarray(x[nx:], dtype=np.float64).reshape(n, 2)
-            wheels = np.clip(self._plan[0], -self._w_max, self._w_max)
+            # OSQP meets the constraints to its tolerance; the applied command meets the
+            # acceleration and speed limits exactly.
+            step = np.clip(self._plan[0], self._previous - first, self._previous + first)
+            wheels = np.clip(step, -self._w_max, self._w_max)
         self._previous = wheels
         return WheelSpeeds(float(wheels[0]), float(wheels[1]))
