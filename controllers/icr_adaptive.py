@@ -27,6 +27,9 @@ heading innovation wrapped to [-pi, pi). Two gates:
 - The ICRs are observable only while the robot turns (on a straight run u = V whatever
   they are), so while |r| < r_gate the gain rows of the three ICR states are zeroed and
   only the pose is corrected (Joseph form, so P stays the covariance of that gain).
+- The ICR estimates stay within +-icr_band_m of their initial values: pushing a rock
+  or a wall also makes the pose lag the prediction, and without a bound the filter
+  explains it by ever smaller ICRs (a change of ground moves them by about 10 %).
 - An update whose innovation has a Mahalanobis distance nu' S^-1 nu above the 99 %
   chi-square quantile of 3 degrees of freedom (11.34) is rejected (a vision outlier).
 
@@ -122,6 +125,12 @@ class IcrAdaptive(IcrSmc):
         yaw_gate_radps: float = Field(
             0.05, ge=0, le=10.0, description="|r| below which the ICRs are not updated [rad/s]."
         )
+        icr_band_m: float = Field(
+            0.015,
+            gt=0,
+            le=1.0,
+            description="Largest move of each ICR estimate from its initial value [m].",
+        )
         outlier_gate: bool = Field(
             True, description="Reject updates beyond the 99 % chi-square distance."
         )
@@ -134,6 +143,7 @@ class IcrAdaptive(IcrSmc):
         self._wheels: WheelSpeeds | None = None
         self._started = False
         self._d = 0.095
+        self._icr0 = np.zeros(3)
 
     def reset(self, spec: RobotSpec, rng: np.random.Generator) -> None:
         """Forget the filter; it starts at the first step, from the initial ICRs."""
@@ -164,7 +174,8 @@ class IcrAdaptive(IcrSmc):
         z = np.array(obs.pose, dtype=np.float64)
         if not self._started:  # the first measurement sets the pose; the ICRs start from
             self._s[:3] = z  # the parameters, else from those identified at the regime
-            self._s[3:] = self._find_icr(obs)
+            self._icr0 = np.array(self._find_icr(obs))
+            self._s[3:] = self._icr0
             self._p[:3, :3] = np.diag([p.pose_std_m**2, p.pose_std_m**2, p.heading_std_rad**2])
             self._started = True
             self._wheels = obs.wheel_speeds
@@ -195,10 +206,14 @@ class IcrAdaptive(IcrSmc):
                 ikh[:, :3] -= gain
                 cov = ikh @ cov @ ikh.T + gain @ meas @ gain.T
         self._s, self._p = s, 0.5 * (cov + cov.T)
-        # Keep the estimates physical: the track ICRs on their own sides of the body.
-        self._s[3] = min(max(self._s[3], 0.25 * self._d), 4.0 * self._d)
-        self._s[4] = min(max(self._s[4], -4.0 * self._d), -0.25 * self._d)
-        self._s[5] = min(max(self._s[5], -2.0 * self._d), 2.0 * self._d)
+        # Keep the estimates within the band about their initial values (a push against a
+        # rock is no change of ground, but the filter would read it as one), and the track
+        # ICRs on their own sides of the body.
+        band = p.icr_band_m
+        lo, hi = self._icr0 - band, self._icr0 + band
+        self._s[3:] = np.minimum(np.maximum(self._s[3:], lo), hi)
+        self._s[3] = max(self._s[3], 0.25 * self._d)
+        self._s[4] = min(self._s[4], -0.25 * self._d)
 
     def control(self, obs: Observation) -> WheelSpeeds:
         """Update the ICR estimate, then apply the ``icr-smc`` law with it."""

@@ -165,11 +165,11 @@ def test_ekf_prediction_jacobian_matches_finite_differences() -> None:
 
 def test_icr_adaptive_finds_the_kinematic_backends_icrs(tmp_path: Path) -> None:
     """On the kinematic backend eq. (4) is the truth, with ICRs the level sets; starting
-    20 % off, the filter must find them, and log them with their variances."""
+    12 mm off (within the band), the filter must find them and log them with variances."""
     truth = {"y_icr_left_m": 0.062, "y_icr_right_m": -0.055, "x_icr_v_m": 0.02}
     level = load_level(LEVELS / "figure-eight.toml",
                        [f"kinematic.{k}={v}" for k, v in truth.items()])
-    start = {"y_icr_left_m": 0.05, "y_icr_right_m": -0.066, "x_icr_v_m": 0.0}
+    start = {"y_icr_left_m": 0.05, "y_icr_right_m": -0.066, "x_icr_v_m": 0.008}
     ctrl = make_controller("icr-adaptive", start)
     result = run_level(level, controller=ctrl, backend="kinematic", duration_s=30.0,
                        out_dir=tmp_path)
