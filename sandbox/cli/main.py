@@ -394,12 +394,14 @@ def build_parser() -> argparse.ArgumentParser:
     frm.set_defaults(func=cmd_frames)
 
     from sandbox.cli.baseline import add_baseline_command
+    from sandbox.cli.leaderboard import add_leaderboard_command
     from sandbox.cli.play import add_play_commands  # neither pygame nor the simulation yet
     from sandbox.cli.sweep import add_sweep_command
 
     add_play_commands(sub)  # type: ignore[arg-type]  # a Parser is an ArgumentParser
     add_sweep_command(sub)
     add_baseline_command(sub)
+    add_leaderboard_command(sub)
     return parser
 
 
