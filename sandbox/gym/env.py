@@ -3,222 +3,200 @@
 One step is one control period of the level (``timing.control_hz``, 50 Hz by default):
 the action's wheel speed commands are held over the level's physics substeps.
 
-Observation, a ``Box`` of 8 ``float32`` values in physical units (``OBSERVATION_NAMES``):
-
-====  ===========  =========================================================  =========
- i     name         meaning                                                    unit
-====  ===========  =========================================================  =========
- 0     e1           along-track error of the sensed pose, eq. (6)              m
- 1     e2           cross-track error, eq. (6) (positive: left of reference)   m
- 2     sin_e3       sine of the heading error theta - theta_d                  -
- 3     cos_e3       cosine of the heading error                                -
- 4     u_d          reference surge speed, eq. (10)                            m/s
- 5     r_d          reference yaw rate, eq. (11)                               rad/s
- 6     wheel_left   measured left wheel speed                                  rad/s
- 7     wheel_right  measured right wheel speed                                 rad/s
-====  ===========  =========================================================  =========
-
-Values outside the space's bounds (errors beyond ``ERROR_BOUND_FACTOR`` arena diagonals,
-reference rates beyond ``RATE_BOUND_FACTOR`` times the robot's limits) are clipped.
-
-Action: the left and right wheel speed commands. With ``normalize_actions`` (default)
-a ``Box(-1, 1, (2,))`` scaled by ``robot.max_wheel_speed_radps``; otherwise a
-``Box(-W_max, W_max, (2,))`` in rad/s. Actions outside the box are clipped.
-
-Reward per step, with the weights of :class:`RewardWeights`::
-
-    reward = -(w_pos (e1^2 + e2^2) / s_pos^2 + w_head (1 - cos e3) + w_effort |a|^2)
-             - collision_penalty  (only on the step that ends the episode by a collision)
-
-with ``a`` the normalised action (wheel commands / W_max) and the errors of the *true*
-pose. ``terminated``: the robot touched a wall or rock (the backend's contact count
-grew) or its centre left the arena. ``truncated``: the level's duration is over.
-
-Seeding: ``reset(seed=s)`` runs the level with seed ``s``, as ``skidsteer run --seed s``
-does; ``reset()`` draws the next episode's seed from ``self.np_random``.
+- Observations and actions: ``sandbox.gym.spaces`` (modes ``errors``, ``pose``, ``image``;
+  ``wheels``, ``twist``; every vector entry in [-1, 1]).
+- Reward: ``sandbox.gym.reward``, in [0, 1] per step, 0 on a terminating step.
+- ``terminated``: the robot touched a wall or rock (the backend's contact count grew) or
+  its centre left the arena (``arena.walls = false``). ``truncated``: the episode's
+  duration (the level's, or ``duration_s``) is over.
+- Seeds: ``sandbox.gym.episodes``. ``reset(seed=s)`` randomises the start pose, the
+  friction and the stones from ``s`` (``randomize=None`` fixes them) and seeds the run
+  as ``skidsteer run --seed s`` does; ``reset()`` draws the next episode's seed from
+  ``self.np_random``. ``reset(options={"level": ...})`` switches to another level (a
+  name, a file or a ``Level``) for this and later episodes; the spaces stay the same.
+- Copies: the environment pickles and deep-copies (its state is the constructor's
+  arguments, the episode's level and seed and the actions since the reset; a copy
+  replays them, which repeats the episode bit for bit).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, SupportsFloat
 
 import gymnasium
 import numpy as np
-from gymnasium import spaces
 from numpy.typing import NDArray
 
-from sandbox.sim.simulation import Simulation
-from sandbox.world.level import Level, load_level
-from sandbox.world.types import Observation, TrackingError, WheelSpeeds
-
-OBSERVATION_NAMES = (
-    "e1", "e2", "sin_e3", "cos_e3", "u_d", "r_d", "wheel_left", "wheel_right",
+from sandbox.gym.episodes import (
+    DEFAULT_RANDOMIZE,
+    LevelArg,
+    episode_level,
+    randomize_options,
+    resolve_level_arg,
 )
-"""The observation's entries, in order (units in the module docstring)."""
-
-ERROR_BOUND_FACTOR = 4.0
-"""Bound of |e1|, |e2| in arena diagonals [-]."""
-
-RATE_BOUND_FACTOR = 20.0
-"""Bound of |u_d| and |r_d| in multiples of the robot's top speed and top turn rate [-]."""
+from sandbox.gym.reward import REWARD_RANGE, RewardWeights, step_reward
+from sandbox.gym.spaces import (
+    ACTION_MODES,
+    DEFAULT_IMAGE_SIZE_PX,
+    OBSERVATION_NAMES,
+    Scales,
+    action_space,
+    action_to_wheels,
+    camera_for_observation,
+    check_mode,
+    features,
+    observation_space,
+)
+from sandbox.sim.simulation import Simulation
+from sandbox.world.level import Level
+from sandbox.world.types import Observation, TrackingError, WheelSpeeds
 
 TRAIL_LENGTH = 2000
 """Robot positions kept for the rendered trail."""
 
-Obs = NDArray[np.float32]
 Act = NDArray[np.float32]
 
-
-@dataclass(frozen=True, slots=True)
-class RewardWeights:
-    """Weights of the reward (module docstring).
-
-    Attributes:
-        position: weight of the squared position error over ``position_scale_m^2`` [-].
-        position_scale_m: position error that costs ``position`` per step [m].
-        heading: weight of 1 - cos(e3) [-].
-        effort: weight of the squared normalised wheel commands [-].
-        collision: penalty on the step that ends the episode by a collision [-].
-    """
-
-    position: float = 1.0
-    position_scale_m: float = 0.05
-    heading: float = 0.5
-    effort: float = 0.01
-    collision: float = 100.0
+__all__ = ["OBSERVATION_NAMES", "RewardWeights", "TrackingEnv"]
 
 
-def resolve_level_arg(level: str | Path | Level, overrides: Sequence[str] = ()) -> Level:
-    """A level given as a ``Level``, a file or a shipped level's name, with overrides."""
-    if isinstance(level, Level):
-        if not overrides:
-            return level
-        from sandbox.world.level import apply_override, validate_level
-
-        raw = level.model_dump(mode="json")
-        for item in overrides:
-            apply_override(raw, item)
-        return validate_level(raw)
-    from sandbox.world.shipped import resolve_level
-
-    return load_level(resolve_level(str(level)), list(overrides))
-
-
-class TrackingEnv(gymnasium.Env[Obs, Act]):
-    """Track a level's reference with direct wheel speed commands.
+class TrackingEnv(gymnasium.Env[Any, Act]):
+    """Track a level's reference with wheel speed or twist commands.
 
     Args:
         level: a ``Level``, a level file, or a shipped level's name.
         backend: ``physics`` (default) or ``kinematic``.
         render_mode: None, ``"rgb_array"`` (frames as arrays) or ``"human"`` (a window).
-        normalize_actions: actions in [-1, 1] (True) or in rad/s (False).
+        observation: ``errors`` (default), ``pose`` or ``image`` (``sandbox.gym.spaces``).
+        action: ``wheels`` (default) or ``twist``.
+        normalize_actions: ``wheels`` actions in [-1, 1] (True) or in rad/s (False).
         overrides: ``KEY=VALUE`` level overrides, as ``--set``.
-        randomize: per-episode randomisation, as ``skidsteer sweep --randomize``
-            (``sandbox.tools.sweep.RANDOMIZE_OPTIONS``), drawn from the episode's seed.
-        reward: the reward's weights.
-        duration_s: overrides the level's duration (the truncation time) [s].
-        size_px: rendered image's longer side [px].
+        randomize: what a seed randomises, ``{option: amount}`` of
+            ``sandbox.tools.sweep.RANDOMIZE_OPTIONS``; the default is every option at its
+            default amount; None fixes the episode (``sandbox.gym.episodes``).
+        reward: the reward's shape (``sandbox.gym.reward.RewardWeights``).
+        duration_s: the episode length (the truncation time) instead of the level's [s].
+        size_px: the rendered image's longer side [px].
+        image_size_px: width and height of the ``image`` observation [px].
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 25}  # noqa: RUF012
 
     def __init__(
         self,
-        level: str | Path | Level = "paper-circle",
+        level: LevelArg = "paper-circle",
         *,
         backend: str = "physics",
         render_mode: str | None = None,
+        observation: str = "errors",
+        action: str = "wheels",
         normalize_actions: bool = True,
         overrides: Sequence[str] = (),
-        randomize: Mapping[str, float] | None = None,
+        randomize: Mapping[str, float] | None = DEFAULT_RANDOMIZE,
         reward: RewardWeights | None = None,
         duration_s: float | None = None,
         size_px: int = 480,
+        image_size_px: tuple[int, int] = DEFAULT_IMAGE_SIZE_PX,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, "
                 f"got {render_mode!r}"
             )
+        check_mode("action", action, ACTION_MODES)
+        if not normalize_actions and action != "wheels":
+            raise ValueError("normalize_actions=False needs action='wheels'")
+        self._args: dict[str, Any] = {
+            "level": level, "backend": backend, "render_mode": render_mode,
+            "observation": observation, "action": action,
+            "normalize_actions": normalize_actions, "overrides": tuple(overrides),
+            "randomize": None if randomize is None else dict(randomize), "reward": reward,
+            "duration_s": duration_s, "size_px": size_px,
+            "image_size_px": tuple(image_size_px),
+        }
         self.render_mode = render_mode
         self.base_level = resolve_level_arg(level, overrides)
         self.backend_name = backend
-        self.randomize = dict(randomize or {})
-        if self.randomize:
-            from sandbox.tools.sweep import check_randomize
-
-            check_randomize(self.randomize)
+        self.randomize = randomize_options(randomize)
         self.weights = reward or RewardWeights()
         self.duration_s = duration_s
+        self.observation_mode = observation
+        self.action_mode = action
         self.normalize_actions = normalize_actions
         self.size_px = size_px
-
-        spec = self.base_level.robot
-        self.max_wheel = spec.max_wheel_speed_radps
-        top_speed = spec.max_track_speed_mps
-        top_rate = 2.0 * top_speed / spec.track_gauge_m
-        arena = self.base_level.arena
-        err = ERROR_BOUND_FACTOR * math.hypot(arena.width_m, arena.height_m)
-        u_bound = RATE_BOUND_FACTOR * top_speed
-        r_bound = RATE_BOUND_FACTOR * top_rate
-        w = self.max_wheel
-        high = np.array([err, err, 1.0, 1.0, u_bound, r_bound, w, w], dtype=np.float32)
-        self.observation_space = spaces.Box(-high, high, dtype=np.float32)
-        a_high = np.float32(1.0 if normalize_actions else w)
-        self.action_space = spaces.Box(-a_high, a_high, shape=(2,), dtype=np.float32)
-        self._action_bound = float(a_high)
-        self.metadata = {**self.metadata,
-                         "render_fps": min(self.base_level.timing.control_hz, 50.0)}
-
-        self.level = self.base_level
+        self.image_size_px = (int(image_size_px[0]), int(image_size_px[1]))
+        self.observation_space = observation_space(observation, self.image_size_px)
+        if normalize_actions:
+            self.action_space = action_space()
+        else:
+            w = np.float32(self.base_level.robot.max_wheel_speed_radps)
+            self.action_space = gymnasium.spaces.Box(-w, w, shape=(2,), dtype=np.float32)
+        self.reward_range = REWARD_RANGE
+        self._set_level(self.base_level)
         self.sim = Simulation(self.level, backend=backend, duration_s=duration_s)
+        self._episode_seed = self.sim.seed
+        self._actions: list[NDArray[np.float64]] = []
+        self._over = False
         self._trail: list[tuple[float, float]] = []
         self._renderer: Any = None
+        self._camera_renderer: Any = None
         self._window: Any = None
         self._clock: Any = None
+
+    def _set_level(self, level: Level) -> None:
+        self.level = level
+        self._scales = Scales.of([level])
+        self.max_wheel = level.robot.max_wheel_speed_radps
+        self.metadata = {**self.metadata, "render_fps": min(level.timing.control_hz, 50.0)}
 
     # ------------------------------------------------------------------ gymnasium API
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[Obs, dict[str, Any]]:
-        """Start an episode (``options`` is unused); see the module docstring for seeds."""
+    ) -> tuple[Any, dict[str, Any]]:
+        """Start an episode; ``options={"level": ...}`` switches levels (module docstring)."""
         super().reset(seed=seed)
+        if options and "level" in options:
+            self.base_level = resolve_level_arg(options["level"])
+        unknown = set(options or {}) - {"level"}
+        if unknown:
+            raise ValueError(f"reset options: unknown {sorted(unknown)}; known: ['level']")
         episode_seed = seed if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
-        level = self.base_level
-        if self.randomize:
-            from sandbox.tools.sweep import randomized_level
+        return self._start(episode_seed)
 
-            level, _ = randomized_level(level, episode_seed, self.randomize)
-        if level is not self.level or self._renderer is None:
-            self._renderer = None  # the background depends on the level
-        self.level = level
+    def _start(self, episode_seed: int) -> tuple[Any, dict[str, Any]]:
+        level = episode_level(self.base_level, episode_seed, self.randomize)
+        self._renderer = None  # the background depends on the level
+        self._set_level(level)
+        self._episode_seed = episode_seed
         self.sim = Simulation(level, backend=self.backend_name, seed=episode_seed,
                               duration_s=self.duration_s)
+        self._actions = []
+        self._over = False
+        self._camera_renderer = None
         obs = self.sim.observation
         self._trail = [(self.sim.state.pose.x, self.sim.state.pose.y)]
         if self.render_mode == "human":
             self._render_human()
-        return self._vector(obs), self._info(obs, None)
+        return self._observe(obs), self._info(obs, None)
 
-    def step(self, action: Act) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
-        """Hold the wheel command for one control period."""
-        if self.sim.done:
+    def step(self, action: Act) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Hold the action's wheel commands for one control period."""
+        if self.sim.done or self._over:
             raise RuntimeError("the episode is over; call reset()")
         a = np.asarray(action, dtype=np.float64).reshape(2)
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {action!r}")
-        a = np.clip(a, -self._action_bound, self._action_bound)
-        scale = self.max_wheel if self.normalize_actions else 1.0
-        wheels = WheelSpeeds(float(a[0]) * scale, float(a[1]) * scale)
+        self._actions.append(a.copy())
+        if self.normalize_actions:
+            cmd = action_to_wheels(self.action_mode, a[None, :], np.array([self.max_wheel]))[0]
+        else:
+            cmd = np.clip(a, -self.max_wheel, self.max_wheel)
+        wheels = WheelSpeeds(float(cmd[0]), float(cmd[1]))
         contacts_before = self.sim.backend.contacts
         obs = self.sim.step(wheels)
-        state = self.sim.state
-        pose = state.pose
+        pose = self.sim.state.pose
         self._trail.append((pose.x, pose.y))
         if len(self._trail) > TRAIL_LENGTH:
             del self._trail[: len(self._trail) - TRAIL_LENGTH]
@@ -228,22 +206,18 @@ class TrackingEnv(gymnasium.Env[Obs, Act]):
         outside = not (0.0 <= pose.x <= arena.width_m and 0.0 <= pose.y <= arena.height_m)
         terminated = collided or outside
         truncated = self.sim.done and not terminated
+        self._over = terminated
 
         err = TrackingError.between(pose, obs.reference.pose)
-        w = self.weights
-        effort = float(np.sum((np.array([wheels.left, wheels.right]) / self.max_wheel) ** 2))
-        cost = (
-            w.position * (err.e1**2 + err.e2**2) / w.position_scale_m**2
-            + w.heading * (1.0 - math.cos(err.e3))
-            + w.effort * effort
-        )
-        reward = -cost - (w.collision if collided else 0.0)
+        effort = (wheels.left / self.max_wheel) ** 2 + (wheels.right / self.max_wheel) ** 2
+        reward = 0.0 if terminated else step_reward(err.e1, err.e2, math.cos(err.e3), effort,
+                                                     self.weights)
         info = self._info(obs, err)
         info.update(collided=collided, left_arena=outside,
                     wheel_command_radps=(wheels.left, wheels.right))
         if self.render_mode == "human":
             self._render_human()
-        return self._vector(obs), reward, terminated, truncated, info
+        return self._observe(obs), reward, terminated, truncated, info
 
     def render(self) -> NDArray[np.uint8] | None:
         """The current frame (``rgb_array``), or draw it in the window (``human``)."""
@@ -262,19 +236,56 @@ class TrackingEnv(gymnasium.Env[Obs, Act]):
             self._window = None
             self._clock = None
 
+    # ------------------------------------------------------------------ copies
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The constructor's arguments, the random state and the episode so far."""
+        return {
+            "args": self._args, "base_level": self.base_level,
+            "np_random": self._np_random, "np_random_seed": self._np_random_seed,
+            "episode_seed": self._episode_seed, "actions": list(self._actions),
+            "started": bool(self._trail),
+        }
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Rebuild the environment and replay the episode's actions (bit for bit)."""
+        args = dict(state["args"])
+        level = args.pop("level")
+        self.__init__(level, **args)  # type: ignore[misc]
+        self.base_level = state["base_level"]
+        if state["started"]:
+            self._start(state["episode_seed"])
+            for action in state["actions"]:
+                self.step(action)
+        self._np_random = state["np_random"]
+        self._np_random_seed = state["np_random_seed"]
+
     # ------------------------------------------------------------------ helpers
 
-    def _vector(self, obs: Observation) -> Obs:
-        err = TrackingError.between(obs.pose, obs.reference.pose)
+    def _observe(self, obs: Observation) -> Any:
         ref = obs.reference
-        values = np.array(
-            [err.e1, err.e2, math.sin(err.e3), math.cos(err.e3), ref.u_d, ref.r_d,
-             obs.wheel_speeds.left, obs.wheel_speeds.right],
-            dtype=np.float32,
-        )
-        space = self.observation_space
-        assert isinstance(space, spaces.Box)
-        return np.clip(values, space.low, space.high)
+        vector = features(
+            self.observation_mode,
+            np.array([[obs.pose.x, obs.pose.y, obs.pose.theta]]),
+            np.array([[ref.x, ref.y, ref.theta, ref.u_d, ref.r_d]]),
+            np.array([[obs.wheel_speeds.left, obs.wheel_speeds.right]]),
+            self._scales,
+        )[0]
+        if self.observation_mode != "image":
+            return vector
+        return {"image": self._camera_frame(), "state": vector}
+
+    def _camera_frame(self) -> NDArray[np.uint8]:
+        if self._camera_renderer is None:
+            from sandbox.sensing.vision.camera import Camera
+            from sandbox.sensing.vision.render import FrameRenderer
+
+            spec = camera_for_observation(self.level, self.image_size_px)
+            rng = np.random.default_rng([self._episode_seed, 0x1A6E])
+            self._camera_renderer = FrameRenderer(self.level, Camera(spec, self.level.arena),
+                                                  rng)
+        frame = self._camera_renderer.render(self.sim.state.pose, self.sim.backend.rock_poses())
+        return np.array(frame, dtype=np.uint8)
 
     def _info(self, obs: Observation, err: TrackingError | None) -> dict[str, Any]:
         state = self.sim.state
@@ -283,6 +294,7 @@ class TrackingEnv(gymnasium.Env[Obs, Act]):
         return {
             "t": obs.t,
             "seed": self.sim.seed,
+            "level": self.level.name,
             "pose": (state.pose.x, state.pose.y, state.pose.theta),
             "position_error_m": math.hypot(err.e1, err.e2),
             "heading_error_rad": math.remainder(err.e3, 2.0 * math.pi),
