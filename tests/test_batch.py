@@ -38,7 +38,7 @@ def test_batch_matches_single_robot_runs(name: str) -> None:
     count, steps = 8, 600  # 12 s at 50 Hz
     levels = seeded_levels(name, count)
     commands = open_loop_commands(count, steps)
-    batch = BatchPhysics(levels)
+    batch = BatchPhysics(levels, vectorize=True)
     for k in range(steps):
         batch.advance(commands[k, :, 0], commands[k, :, 1], 10)
     poses = batch.poses()
@@ -58,10 +58,11 @@ def test_batch_matches_single_robot_runs(name: str) -> None:
 
 def test_bumps_are_driven_over_in_the_batch() -> None:
     levels = seeded_levels("paper-circle-stones", 4)
-    results = run_batch(levels, "kanayama", seeds=[0, 1, 2, 3], duration_s=20.0)
+    results = run_batch(levels, "kanayama", seeds=[0, 1, 2, 3], duration_s=20.0,
+                        vectorize=True)
     summaries = [r.summary for r in results]
-    batch = BatchPhysics(levels)
-    assert any(batch._bumps)  # the level has bumps: the point-by-point branch is exercised
+    batch = BatchPhysics(levels, vectorize=True)
+    assert any(w.bumps for w in batch._worlds)  # bumps: the point-by-point branch runs
     for i, level in enumerate(levels):
         single = run_level(level, controller="kanayama", seed=i, duration_s=20.0, plots=False)
         assert np.array_equal(results[i].sim.log.array(), single.sim.log.array())
@@ -74,7 +75,7 @@ def test_bumps_are_driven_over_in_the_batch() -> None:
 def test_run_batch_with_a_movable_rock_and_plugin_controller() -> None:
     levels = seeded_levels("spline-rocks", 3)
     results = run_batch(levels, "examples/my_controller.py:MyController", seeds=[4, 5, 6],
-                        duration_s=15.0)
+                        duration_s=15.0, vectorize=True)
     summaries = [r.summary for r in results]
     for i, level in enumerate(levels):
         single = run_level(level, controller="examples/my_controller.py:MyController",
@@ -85,7 +86,7 @@ def test_run_batch_with_a_movable_rock_and_plugin_controller() -> None:
 
 def test_robots_pass_through_each_other() -> None:
     level = load_level(LEVELS / "paper-line.toml")
-    batch = BatchPhysics([level, level, level])
+    batch = BatchPhysics([level, level, level], vectorize=True)
     batch.advance([4.0, 4.0, -4.0], [4.0, 4.0, -4.0], 500)
     poses = batch.poses()
     assert np.array_equal(poses[0], poses[1])  # overlapping all along, no push
@@ -101,7 +102,7 @@ def test_a_movable_rock_belongs_to_its_own_robot() -> None:
     from sandbox.tools.sweep import apply_overrides
 
     with_rock = apply_overrides(base, raw_rock)
-    batch = BatchPhysics([with_rock, with_rock])
+    batch = BatchPhysics([with_rock, with_rock], vectorize=True)
     batch.advance([6.0, 0.0], [6.0, 0.0], 1500)
     pushed, still = batch.rock_poses(0)[0], batch.rock_poses(1)[0]
     assert pushed.x > 1.52 and still == Pose(1.5, 0.5, 0.0)
@@ -110,7 +111,7 @@ def test_a_movable_rock_belongs_to_its_own_robot() -> None:
 
 def test_reset_repeats_bit_for_bit() -> None:
     levels = seeded_levels("paper-circle-stones", 3)
-    batch = BatchPhysics(levels)
+    batch = BatchPhysics(levels, vectorize=True)
     batch.advance([4.0] * 3, [5.0] * 3, 2000)
     first = batch.poses()
     batch.reset()
@@ -139,7 +140,8 @@ def test_a_failing_controller_stops_only_its_robot(tmp_path: Path) -> None:
     path.write_text(FLAKY)
     spec = f"{path}:Flaky"
     levels = seeded_levels("paper-circle", 6)
-    summaries = [r.summary for r in run_batch(levels, spec, seeds=list(range(6)), duration_s=3.0)]
+    summaries = [r.summary for r in run_batch(levels, spec, seeds=list(range(6)), duration_s=3.0,
+                                                 vectorize=True)]
     assert len(summaries) == 6
     failed = [s for s in summaries if s["error"]]
     assert 0 < len(failed) < 6
@@ -155,9 +157,11 @@ def test_a_failing_controller_stops_only_its_robot(tmp_path: Path) -> None:
 
 def test_incompatible_levels_and_views() -> None:
     a = load_level(LEVELS / "paper-circle.toml")
-    b = load_level(LEVELS / "paper-circle.toml", ["arena.width_m=3.0"])
-    with pytest.raises(LevelError, match="same arena"):
+    b = load_level(LEVELS / "paper-circle.toml", ["timing.physics_hz=1000"])
+    with pytest.raises(LevelError, match=r"same timing\.physics_hz"):
         BatchPhysics([a, b])
+    wider = load_level(LEVELS / "paper-circle.toml", ["arena.width_m=3.0"])
+    assert BatchPhysics([a, wider]).n == 2  # each robot has its own world, arena and all
     with pytest.raises(LevelError, match="unstable"):
         BatchPhysics([load_level(LEVELS / "paper-circle.toml", ["robot.slip_epsilon_mps=0.001"])])
     view = BatchPhysics([a]).view(0)

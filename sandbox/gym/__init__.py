@@ -9,7 +9,14 @@ Importing this package registers ``skidsteer/Tracking-v0``
     env = gymnasium.make("skidsteer/Tracking-v0", level="paper-circle", render_mode="rgb_array")
     obs, info = env.reset(seed=0)
 
-``gymnasium.make("sandbox.gym:skidsteer/Tracking-v0", ...)`` imports it on the fly.
+``gymnasium.make("sandbox.gym:skidsteer/Tracking-v0", ...)`` imports it on the fly, and
+``gymnasium.make_vec("skidsteer/Tracking-v0", num_envs=N)`` builds the native vector
+environment on batch physics (:class:`~sandbox.gym.vector.TrackingVectorEnv`; pass
+``vectorization_mode="sync"`` for a ``SyncVectorEnv`` of single environments).
+
+Modules: ``env`` (the environment), ``vector`` (the vector environment), ``spaces``
+(observation and action modes), ``reward``, ``episodes`` (randomisation and levels),
+``render`` (the top-down picture).
 """
 
 from __future__ import annotations
@@ -28,7 +35,11 @@ ENV_ID = "skidsteer/Tracking-v0"
 def register_envs() -> None:
     """Register the environments with Gymnasium (once; repeated calls do nothing)."""
     if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point="sandbox.gym.env:TrackingEnv")
+        gymnasium.register(
+            id=ENV_ID,
+            entry_point="sandbox.gym.env:TrackingEnv",
+            vector_entry_point="sandbox.gym.vector:TrackingVectorEnv",
+        )
 
 
 register_envs()

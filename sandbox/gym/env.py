@@ -46,8 +46,10 @@ from sandbox.gym.spaces import (
     action_to_wheels,
     camera_for_observation,
     check_mode,
+    cos_sin,
     features,
     observation_space,
+    tracking_errors,
 )
 from sandbox.sim.simulation import Simulation
 from sandbox.world.level import Level
@@ -208,10 +210,13 @@ class TrackingEnv(gymnasium.Env[Any, Act]):
         truncated = self.sim.done and not terminated
         self._over = terminated
 
-        err = TrackingError.between(pose, obs.reference.pose)
-        effort = (wheels.left / self.max_wheel) ** 2 + (wheels.right / self.max_wheel) ** 2
-        reward = 0.0 if terminated else step_reward(err.e1, err.e2, math.cos(err.e3), effort,
-                                                     self.weights)
+        ref = obs.reference
+        e1, e2, e3 = tracking_errors(np.array([[pose.x, pose.y, pose.theta]]),
+                                     np.array([[ref.x, ref.y, ref.theta]]))
+        effort = np.square(cmd / self.max_wheel).sum(keepdims=True)
+        reward = 0.0 if terminated else float(
+            step_reward(e1, e2, cos_sin(e3)[0], effort, self.weights)[0])
+        err = TrackingError.between(pose, ref.pose)
         info = self._info(obs, err)
         info.update(collided=collided, left_arena=outside,
                     wheel_command_radps=(wheels.left, wheels.right))

@@ -145,6 +145,32 @@ def squash(e: FloatArray, scale: float = ERROR_SCALE_M) -> FloatArray:
     return e / (np.abs(e) + scale)  # type: ignore[no-any-return]
 
 
+def cos_sin(angle: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Cosine and sine element by element with the C library's ``math`` functions.
+
+    numpy's SIMD loops may differ from them in the last bit; the single environment and the
+    vector environment both use this, so that they give the same bits.
+    """
+    values = angle.ravel().tolist()
+    co = np.fromiter(map(math.cos, values), np.float64, len(values)).reshape(angle.shape)
+    si = np.fromiter(map(math.sin, values), np.float64, len(values)).reshape(angle.shape)
+    return co, si
+
+
+def tracking_errors(
+    pose: FloatArray, reference: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Eq. (6) for N robots: e1, e2 [m] in each robot's frame and e3 = theta - theta_d [rad].
+
+    Args:
+        pose: (N, 3) poses x [m], y [m], theta [rad].
+        reference: (N, >= 3) reference x_d [m], y_d [m], theta_d [rad], ...
+    """
+    co, si = cos_sin(pose[:, 2])
+    dx, dy = pose[:, 0] - reference[:, 0], pose[:, 1] - reference[:, 1]
+    return dx * co + dy * si, -dx * si + dy * co, pose[:, 2] - reference[:, 2]
+
+
 def features(
     mode: str,
     sensed: FloatArray,
@@ -166,17 +192,16 @@ def features(
     common = [ud / scales.top_speed, rd / scales.top_rate,
               wheels[:, 0] / scales.max_wheel, wheels[:, 1] / scales.max_wheel]
     if mode == "errors":
-        co, si = np.cos(th), np.sin(th)
-        dx, dy = x - xd, y - yd
-        e3 = th - thd
-        cols = [squash(dx * co + dy * si), squash(-dx * si + dy * co), np.sin(e3), np.cos(e3),
-                *common]
+        e1, e2, e3 = tracking_errors(sensed, reference)
+        cos_e3, sin_e3 = cos_sin(e3)
+        cols = [squash(e1), squash(e2), sin_e3, cos_e3, *common]
     else:
-        ref = [2.0 * xd / scales.width - 1.0, 2.0 * yd / scales.height - 1.0, np.sin(thd),
-               np.cos(thd)]
+        cos_d, sin_d = cos_sin(thd)
+        ref = [2.0 * xd / scales.width - 1.0, 2.0 * yd / scales.height - 1.0, sin_d, cos_d]
         if mode == "pose":
-            cols = [2.0 * x / scales.width - 1.0, 2.0 * y / scales.height - 1.0, np.sin(th),
-                    np.cos(th), *ref, *common]
+            co, si = cos_sin(th)
+            cols = [2.0 * x / scales.width - 1.0, 2.0 * y / scales.height - 1.0, si, co,
+                    *ref, *common]
         else:
             cols = [*ref, *common]
     out = np.column_stack(cols).astype(np.float32)

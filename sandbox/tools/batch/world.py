@@ -1,0 +1,137 @@
+"""One robot's world of a batch: its own pymunk space with its walls, rocks and bumps.
+
+A world is built exactly as the ``physics`` backend builds its space (``new_space``,
+``add_robot``, ``add_walls``, ``add_rock``, ``add_bump_sensor``, the same callbacks), so a
+robot stepped in its world moves as a single-robot run does. Worlds never share a shape:
+no pair of shapes of two worlds is ever tested for collision.
+
+While the robot is far from everything in its world (``World.clear``), the batch moves its
+body out of the world into one shared space of bare bodies that pymunk steps in one call
+(``sandbox.tools.batch.physics``): a body without shapes and without contacts is
+integrated the same, bit for bit, in any space.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pymunk
+
+from sandbox.backends.physics import (
+    COLLISION_BUMP,
+    COLLISION_ROBOT,
+    COLLISION_ROCK,
+    COLLISION_WALL,
+    add_bump_sensor,
+    add_robot,
+    add_rock,
+    add_walls,
+    new_space,
+    non_robot_shape,
+    rock_poses,
+)
+from sandbox.world.level import Bump, Level, Rock
+from sandbox.world.types import Pose
+
+CLEARANCE_M = 0.03
+"""Gap kept between a robot outside its world and anything in that world, on top of the
+distance it can travel before the next check [m]."""
+
+
+class World:
+    """One robot's own pymunk space (module docstring).
+
+    Args:
+        level: the robot's level.
+        pose: the robot's start pose.
+    """
+
+    def __init__(self, level: Level, pose: Pose) -> None:
+        self.level = level
+        spec = level.robot
+        self.bumps = [s for s in level.stones if isinstance(s, Bump)]
+        self.rock_specs = [s for s in level.stones if isinstance(s, Rock)]
+        self.reach_m = math.hypot(0.5 * spec.length_m, 0.5 * spec.width_m)
+        space = new_space()
+        body, shape = add_robot(space, spec, pose)
+        add_walls(space, level.arena)
+        rock_bodies: list[pymunk.Body | None] = []
+        bump_index: dict[pymunk.Shape, int] = {}
+        for stone in level.stones:
+            if isinstance(stone, Rock):
+                rock_bodies.append(add_rock(space, stone)[0])
+            else:
+                bump_index[add_bump_sensor(space, stone)] = len(bump_index)
+
+        touching: list[pymunk.Shape] = []
+        on_bumps: list[int] = []
+
+        def touch_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+            touching.append(non_robot_shape(arbiter))
+
+        def touch_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+            other = non_robot_shape(arbiter)
+            if other in touching:
+                touching.remove(other)
+
+        def bump_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+            on_bumps.append(bump_index[non_robot_shape(arbiter)])
+
+        def bump_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+            index = bump_index.get(non_robot_shape(arbiter))
+            if index in on_bumps:
+                on_bumps.remove(index)
+
+        for kind in (COLLISION_WALL, COLLISION_ROCK):
+            space.on_collision(COLLISION_ROBOT, kind, begin=touch_begin, separate=touch_separate)
+        space.on_collision(COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin,
+                           separate=bump_separate)
+        self.space, self.body, self.shape = space, body, shape
+        self.rock_bodies = rock_bodies
+        self.moving_rocks = [b for b in rock_bodies if b is not None]
+        self.touching, self.on_bumps = touching, on_bumps
+        self.inside = True
+        """Whether the robot's body is in this world (else in the batch's shared space)."""
+
+    def rock_poses(self) -> list[Pose]:
+        """The rocks' current poses, in the order of the level's stone list."""
+        return rock_poses(self.rock_specs, self.rock_bodies)
+
+    def clear(self, x: float, y: float, travel_m: float) -> bool:
+        """Whether the robot at (x, y) stays clear of everything in its world.
+
+        True when its bounding circle, grown by ``travel_m`` (how far it can move before
+        the next check) and ``CLEARANCE_M``, touches no wall, rock or bump, no rock moves
+        and no contact or bump overlap is still open: then the robot can leave its world
+        without changing anything that happens in it.
+        """
+        if self.touching or self.on_bumps:
+            return False
+        for rock in self.moving_rocks:
+            vx, vy = rock.velocity
+            if vx != 0.0 or vy != 0.0 or rock.angular_velocity != 0.0:
+                return False
+        reach = self.reach_m + travel_m + CLEARANCE_M
+        arena = self.level.arena
+        if arena.walls and (
+            x - reach < 0.0 or y - reach < 0.0
+            or x + reach > arena.width_m or y + reach > arena.height_m
+        ):
+            return False
+        for bump in self.bumps:
+            if math.hypot(x - bump.x_m, y - bump.y_m) < reach + bump.radius_m:
+                return False
+        for rock, pose in zip(self.rock_specs, self.rock_poses(), strict=True):
+            if math.hypot(x - pose.x, y - pose.y) < reach + rock.radius_m:
+                return False
+        return True
+
+    def leave(self) -> None:
+        """Take the robot's body and shape out of the world (the caller adds the body elsewhere)."""
+        self.space.remove(self.shape, self.body)
+        self.inside = False
+
+    def enter(self) -> None:
+        """Put the robot's body (already out of the shared space) and shape back in the world."""
+        self.space.add(self.body, self.shape)
+        self.inside = True
