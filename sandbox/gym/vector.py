@@ -10,8 +10,12 @@ environments): the same episodes, observations and rewards, bit for bit (a test 
 
 Autoreset follows Gymnasium's default, ``AutoresetMode.NEXT_STEP``: the step after a
 sub-environment's episode ended resets it (its action is ignored) and returns its first
-observation with reward 0, ``terminated`` and ``truncated`` False. The next episode's seed
-comes from that sub-environment's own generator, as ``TrackingEnv.reset()`` draws it.
+observation with reward 0, ``terminated`` and ``truncated`` False. With
+``autoreset_mode="same_step"`` (``AutoresetMode.SAME_STEP``, what Stable-Baselines3
+expects) the step that ends an episode resets the sub-environment at once and returns the
+next episode's first observation, the last one in ``infos["final_obs"]`` (rows where
+``infos["_final_obs"]`` is True). The next episode's seed comes from that
+sub-environment's own generator, as ``TrackingEnv.reset()`` draws it.
 
 Observation modes ``errors`` and ``pose`` and both action modes are supported; ``image``
 needs the single environment (``vectorization_mode="sync"``). Every level of one vector
@@ -94,6 +98,7 @@ class TrackingVectorEnv(VectorEnv[Any, Any, Any]):
         render_mode: must be None (render a single ``TrackingEnv`` to watch a robot).
         backend: must be ``physics``.
         vectorize: passed to ``BatchPhysics`` (None: numpy from 8 robots on).
+        autoreset_mode: ``"next_step"`` (default) or ``"same_step"`` (module docstring).
         **ignored: other ``TrackingEnv`` arguments that do not apply here (``size_px``).
     """
 
@@ -114,6 +119,7 @@ class TrackingVectorEnv(VectorEnv[Any, Any, Any]):
         render_mode: str | None = None,
         backend: str = "physics",
         vectorize: bool | None = None,
+        autoreset_mode: str = "next_step",
         **ignored: Any,
     ) -> None:
         if num_envs < 1:
@@ -131,6 +137,9 @@ class TrackingVectorEnv(VectorEnv[Any, Any, Any]):
         if not ignored.get("normalize_actions", True):
             raise ValueError("the vector environment takes normalised actions only")
         check_mode("action", action, ACTION_MODES)
+        check_mode("autoreset_mode", autoreset_mode, ("next_step", "same_step"))
+        self.metadata = {**self.metadata, "autoreset_mode": AutoresetMode[autoreset_mode.upper()]}
+        self._same_step = autoreset_mode == "same_step"
         self.num_envs = num_envs
         self.render_mode = None
         self.base_level = resolve_level_arg(level, overrides)
@@ -154,6 +163,7 @@ class TrackingVectorEnv(VectorEnv[Any, Any, Any]):
         self._total = np.ones(n, dtype=np.int64)
         self._refs: list[FloatArray] = [np.zeros((1, 5))] * n
         self._sensors: list[Any] = [None] * n
+        self._sensed = np.zeros((n, 3))
         self._needs_reset = np.zeros(n, dtype=bool)
         self._check_timing(self.base_level)
 
@@ -198,8 +208,8 @@ class TrackingVectorEnv(VectorEnv[Any, Any, Any]):
             self._begin(i, levels[i], s)
         self._needs_reset[:] = False
         self._scales = Scales.of(self._levels)
-        obs = self._observe(np.arange(n))
-        return obs, self._infos(np.zeros(n, bool), np.zeros(n, bool))
+        self._measure(list(range(n)), self._batch.poses())
+        return self._features(), self._infos(np.zeros(n, bool), np.zeros(n, bool))
 
     def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
         """Step every robot one control period; sub-environments that ended are reset."""
@@ -230,6 +240,12 @@ class TrackingVectorEnv(VectorEnv[Any, Any, Any]):
         reward = step_reward(e1, e2, cos_sin(e3)[0], effort, self.weights)
         reward = np.where(terminated | resetting, 0.0, reward)
         infos = self._infos(collided & ~resetting, outside & ~resetting)
+        self._measure(np.flatnonzero(~resetting).tolist(), poses)
+        if self._same_step:
+            ended = terminated | truncated
+            infos["final_obs"] = self._features()
+            infos["_final_obs"] = ended
+            resetting = ended
         for i in np.flatnonzero(resetting).tolist():
             s = self._episode_seed(i, None)
             level = episode_level(self.base_level, s, self.randomize)
@@ -237,8 +253,9 @@ class TrackingVectorEnv(VectorEnv[Any, Any, Any]):
             self._begin(i, level, s)
         if resetting.any():
             self._scales = Scales.of(self._levels)
-        obs = self._observe(np.arange(n), poses if not resetting.any() else None)
-        self._needs_reset = terminated | truncated
+            self._measure(np.flatnonzero(resetting).tolist(), batch.poses())
+        obs = self._features()
+        self._needs_reset = (terminated | truncated) & (not self._same_step)
         return obs, reward, terminated, truncated, infos
 
     def close_extras(self, **kwargs: Any) -> None:
@@ -275,18 +292,21 @@ class TrackingVectorEnv(VectorEnv[Any, Any, Any]):
         k = np.minimum(self._k, self._total)
         return np.array([ref[j] for ref, j in zip(self._refs, k.tolist(), strict=True)])
 
-    def _observe(self, rows: NDArray[np.intp], poses: FloatArray | None = None) -> Any:
+    def _measure(self, rows: list[int], true: FloatArray) -> None:
+        """The sensed poses of ``rows`` (one sensor reading each) into ``_sensed``."""
         assert self._batch is not None
         batch = self._batch
-        true = batch.poses() if poses is None else poses
-        sensed = true.copy()
-        for i in rows.tolist():
+        self._sensed[rows] = true[rows]
+        for i in rows:
             sensor = self._sensors[i]
             if sensor is not None:
                 reading = sensor.measure(batch.state(i), batch.rock_poses(i))
-                sensed[i] = tuple(reading.pose)
-        return features(self.observation_mode, sensed, self._reference_now(),
-                        batch.wheel_speeds(), self._scales)
+                self._sensed[i] = tuple(reading.pose)
+
+    def _features(self) -> Any:
+        assert self._batch is not None
+        return features(self.observation_mode, self._sensed, self._reference_now(),
+                        self._batch.wheel_speeds(), self._scales)
 
     def _infos(self, collided: NDArray[np.bool_], outside: NDArray[np.bool_]) -> dict[str, Any]:
         assert self._batch is not None
