@@ -51,15 +51,18 @@ class SB3VecEnv(VecEnv):  # type: ignore[misc]
         self._actions: np.ndarray = np.zeros((env.num_envs, 2), np.float32)
 
     def reset(self) -> np.ndarray:
+        """Reset every robot (seeded by ``seed()`` once)."""
         seed = self._seeds[0] if self._seeds and self._seeds[0] is not None else None
         obs, _ = self.env.reset(seed=seed)
         self._reset_seeds()
         return np.asarray(obs)
 
     def step_async(self, actions: np.ndarray) -> None:
+        """Keep the actions for ``step_wait``."""
         self._actions = np.asarray(actions, dtype=np.float32)
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        """Step every robot; ended ones come back reset, their last observation in info."""
         obs, reward, terminated, truncated, infos = self.env.step(self._actions)
         done = terminated | truncated
         out: list[dict[str, Any]] = []
@@ -72,19 +75,24 @@ class SB3VecEnv(VecEnv):  # type: ignore[misc]
         return np.asarray(obs), np.asarray(reward, dtype=np.float32), done, out
 
     def close(self) -> None:
+        """Close the vector environment."""
         self.env.close()
 
     def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        """An attribute of the vector environment, once per index."""
         return [getattr(self.env, attr_name)] * len(self._get_indices(indices))
 
     def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        """Set an attribute of the vector environment."""
         setattr(self.env, attr_name, value)
 
     def env_method(self, method_name: str, *args: Any, indices: Any = None,
                    **kwargs: Any) -> list[Any]:
+        """Call a method of the vector environment."""
         return [getattr(self.env, method_name)(*args, **kwargs)]
 
     def env_is_wrapped(self, wrapper_class: Any, indices: Any = None) -> list[bool]:
+        """No Gymnasium wrappers inside."""
         return [False] * len(self._get_indices(indices))
 
 
@@ -128,6 +136,7 @@ class EvalCallback(BaseCallback):  # type: ignore[misc]
         return True
 
     def record(self) -> None:
+        """Evaluate now, append the row, save the model and the normalisation."""
         norm = self.model.get_vec_normalize_env()
         row = {"steps": self.num_timesteps, "wall_s": time.perf_counter() - self.start,
                **evaluate(self.model, norm, self.level, self.seeds)}

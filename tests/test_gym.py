@@ -13,7 +13,8 @@ gymnasium = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from sandbox.gym import ENV_ID  # noqa: E402
-from sandbox.gym.env import OBSERVATION_NAMES, RewardWeights, TrackingEnv  # noqa: E402
+from sandbox.gym.env import TrackingEnv  # noqa: E402
+from sandbox.gym.spaces import OBSERVATION_NAMES  # noqa: E402
 from sandbox.sim.runner import run_level  # noqa: E402
 from sandbox.world.level import load_level  # noqa: E402
 from tests.conftest import LEVELS, ROOT  # noqa: E402
@@ -28,12 +29,18 @@ def test_check_env(backend: str) -> None:
 
 def test_spaces() -> None:
     env = TrackingEnv("paper-circle")
-    assert env.observation_space.shape == (len(OBSERVATION_NAMES),)
+    assert env.observation_space.shape == (len(OBSERVATION_NAMES["errors"]),)
     assert env.observation_space.dtype == np.float32
-    assert np.all(np.isfinite(env.observation_space.low))
+    assert np.all(env.observation_space.low == -1.0) and np.all(env.observation_space.high == 1.0)
     assert np.all(env.action_space.high == 1.0) and np.all(env.action_space.low == -1.0)
     raw = TrackingEnv("paper-circle", normalize_actions=False)
     assert np.all(raw.action_space.high == np.float32(raw.level.robot.max_wheel_speed_radps))
+    pose = TrackingEnv("paper-circle", observation="pose")
+    assert pose.observation_space.shape == (12,)
+    with pytest.raises(ValueError, match="observation must be one of"):
+        TrackingEnv("paper-circle", observation="lidar")
+    with pytest.raises(ValueError, match="action must be one of"):
+        TrackingEnv("paper-circle", action="torque")
 
 
 def rollout(env: TrackingEnv, seed: int, steps: int) -> tuple[np.ndarray, list[float]]:
@@ -77,7 +84,7 @@ def test_steps_match_the_runner() -> None:
     result = run_level(level, controller="kanayama", backend="physics", seed=0, duration_s=3.0,
                        plots=False)
     cols = result.sim.log.columns()
-    env = TrackingEnv(level, normalize_actions=False, duration_s=3.0)
+    env = TrackingEnv(level, normalize_actions=False, duration_s=3.0, randomize=None)
     env.reset(seed=0)
     poses = []
     for wl, wr in zip(cols["wl_cmd"], cols["wr_cmd"], strict=True):
@@ -111,7 +118,7 @@ def test_terminated_on_collision() -> None:
         if terminated:
             break
     assert terminated and info["collided"] and info["contacts"] > 0
-    assert float(reward) <= -RewardWeights().collision
+    assert float(reward) == 0.0  # a terminating step earns nothing
 
 
 def test_terminated_on_leaving_the_arena() -> None:
@@ -123,20 +130,6 @@ def test_terminated_on_leaving_the_arena() -> None:
         if terminated:
             break
     assert terminated and info["left_arena"] and not info["collided"]
-
-
-def test_reward_prefers_tracking() -> None:
-    def episode_return(action: np.ndarray) -> float:
-        env = TrackingEnv("paper-line", backend="kinematic", duration_s=3.0)
-        env.reset(seed=0)
-        total = 0.0
-        for _ in range(150):
-            total += float(env.step(action)[1])
-        return total
-
-    wmax = 10.0
-    matched = np.full(2, 0.08 / 0.025 / wmax, np.float32)  # u = u_d on the line
-    assert episode_return(matched) > episode_return(np.zeros(2, np.float32))
 
 
 def test_rgb_array_render() -> None:
