@@ -63,7 +63,7 @@ Act = NDArray[np.float32]
 __all__ = ["OBSERVATION_NAMES", "RewardWeights", "TrackingEnv"]
 
 
-class TrackingEnv(gymnasium.Env[Any, Act]):
+class TrackingEnv(gymnasium.Env[Any, Any]):
     """Track a level's reference with wheel speed or twist commands.
 
     Args:
@@ -129,9 +129,8 @@ class TrackingEnv(gymnasium.Env[Any, Act]):
         self.size_px = size_px
         self.image_size_px = (int(image_size_px[0]), int(image_size_px[1]))
         self.observation_space = observation_space(observation, self.image_size_px)
-        if normalize_actions:
-            self.action_space = action_space()
-        else:
+        self.action_space = action_space()
+        if not normalize_actions:
             w = np.float32(self.base_level.robot.max_wheel_speed_radps)
             self.action_space = gymnasium.spaces.Box(-w, w, shape=(2,), dtype=np.float32)
         self.reward_range = REWARD_RANGE

@@ -79,7 +79,7 @@ def tolerance(distance: Num, margin: float, value_at_margin: float) -> Num:
     """
     k = 1.0 / value_at_margin - 1.0
     x = distance / margin
-    return 1.0 / (1.0 + k * x * x)  # type: ignore[return-value]
+    return 1.0 / (1.0 + k * x * x)
 
 
 def step_reward(
@@ -105,5 +105,5 @@ def step_reward(
     spent = 1.0 - weights.effort * 0.5 * np.minimum(effort, 2.0)
     reward = weights.alive + (1.0 - weights.alive) * (position * heading * spent)
     if isinstance(e1, float):
-        return float(reward)  # type: ignore[return-value]
-    return reward  # type: ignore[no-any-return]
+        return float(reward)
+    return reward

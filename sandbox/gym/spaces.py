@@ -142,7 +142,7 @@ def squash(e: FloatArray, scale: float = ERROR_SCALE_M) -> FloatArray:
     >>> float(squash(np.array(0.1))), float(squash(np.array(-0.3)))
     (0.5, -0.75)
     """
-    return e / (np.abs(e) + scale)  # type: ignore[no-any-return]
+    return e / (np.abs(e) + scale)
 
 
 def cos_sin(angle: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -220,7 +220,7 @@ def action_to_wheels(mode: str, action: FloatArray, max_wheel: FloatArray) -> Fl
         right = a[:, 0] + a[:, 1]
         peak = np.maximum(np.maximum(np.abs(left), np.abs(right)), 1.0)
         a = np.column_stack([left / peak, right / peak])
-    return a * max_wheel[:, None]  # type: ignore[no-any-return]
+    return a * max_wheel[:, None]
 
 
 def camera_for_observation(level: Level, image_size_px: tuple[int, int]) -> Any:

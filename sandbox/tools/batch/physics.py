@@ -280,9 +280,9 @@ class BatchPhysics:
                 pmb.get_space_bodies(shared, _READ, read)
                 snap[free] = np.frombuffer(read.float_buf(), dtype=np.float64).reshape(-1, 6)
             for i, body in zip(inside, bodies, strict=True):
-                px, py = body.position
-                vwx, vwy = body.velocity
-                snap[i] = (body.angle, px, py, vwx, vwy, body.angular_velocity)
+                bx, by = body.position
+                bvx, bvy = body.velocity
+                snap[i] = (body.angle, bx, by, bvx, bvy, body.angular_velocity)
             angle, vwx, vwy, w = snap[:, 0], snap[:, 3], snap[:, 4], snap[:, 5]
             co, si = cos(angle), sin(angle)
             vx = co * vwx + si * vwy + w * cgy

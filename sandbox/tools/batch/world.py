@@ -121,8 +121,8 @@ class World:
         for bump in self.bumps:
             if math.hypot(x - bump.x_m, y - bump.y_m) < reach + bump.radius_m:
                 return False
-        for rock, pose in zip(self.rock_specs, self.rock_poses(), strict=True):
-            if math.hypot(x - pose.x, y - pose.y) < reach + rock.radius_m:
+        for spec, pose in zip(self.rock_specs, self.rock_poses(), strict=True):
+            if math.hypot(x - pose.x, y - pose.y) < reach + spec.radius_m:
                 return False
         return True
 
