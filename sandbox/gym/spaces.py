@@ -139,8 +139,8 @@ def action_space() -> spaces.Box:
 def squash(e: FloatArray, scale: float = ERROR_SCALE_M) -> FloatArray:
     """Squash an error: e / (|e| + s), inside (-1, 1) [-].
 
-    >>> float(squash(np.array(0.1))), float(squash(np.array(-0.3)))
-    (0.5, -0.75)
+    >>> float(squash(np.array(0.1))), float(squash(np.array(-0.1)))
+    (0.5, -0.5)
     """
     return e / (np.abs(e) + scale)
 
