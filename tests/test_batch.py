@@ -162,8 +162,6 @@ def test_incompatible_levels_and_views() -> None:
         BatchPhysics([a, b])
     wider = load_level(LEVELS / "paper-circle.toml", ["arena.width_m=3.0"])
     assert BatchPhysics([a, wider]).n == 2  # each robot has its own world, arena and all
-    with pytest.raises(LevelError, match="unstable"):
-        BatchPhysics([load_level(LEVELS / "paper-circle.toml", ["robot.slip_epsilon_mps=0.001"])])
     view = BatchPhysics([a]).view(0)
     with pytest.raises(RuntimeError, match="whole batch"):
         view.advance(WheelSpeeds(1.0, 1.0), 1)

@@ -1,127 +1,145 @@
-"""The track friction of many robots on flat ground at once, with numpy.
+"""The friction step of many robots at once: the physics backend's functions on arrays.
 
-This is the ``physics`` backend's per-contact recipe (``sandbox.backends.physics``: the
-regularised Coulomb friction of every contact and the rolling resistance of every track,
-summed into one force and one torque), vectorised over robots: the same operations in the
-same order on (R,) arrays, so every robot gets the very bits the single-robot backend
-computes. Robots with a bump under a track take the backend's own ``track_wrench``.
+``sandbox.backends.physics.friction`` writes the friction law and the linearly implicit
+step once, for plain floats (one robot) and for numpy arrays (one value per robot):
+:func:`step_sums` sums every contact's friction and conductances, :func:`implicit_wrench`
+solves the step. Here the contacts of R robots are regrouped contact by contact into
+arrays over robots (:class:`Constants`), and :func:`batch_wrench` runs the very same
+operations the single-robot backend runs, in the same order, so every robot gets the
+same bits. A robot on a bump or a terrain patch takes its own contacts at its pose
+(``sandbox.backends.physics.pose_terms``), summed as the backend sums them.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from sandbox.backends.physics import (
+    ContactTerms,
+    Layout,
+    StepSums,
+    contact_terms,
+    implicit_wrench,
+    robot_coefficients,
+    step_sums,
+)
 from sandbox.sim.drive import lag_factor
 from sandbox.world.robot import RobotSpec
 
 FloatArray = NDArray[np.float64]
 
-_COLUMNS = ("c", "cgx", "cgy", "mux", "muy", "eps2", "inv_eps", "rr_l", "rr_r", "arm_l",
-            "arm_r", "radius", "lag", "wmax", "top_speed")
+OwnTerms = Callable[[int, tuple[float, float], tuple[float, float]], list[ContactTerms] | None]
+"""Robot i's own contacts at a position and rotation, or None for its flat-ground ones."""
+
+_SCALARS = ("eps2", "radius", "lag", "wmax", "mass", "inertia", "top_speed")
 
 
-def robot_constants(spec: RobotSpec, dt: float) -> dict[str, float | list[float]]:
-    """One robot's constants of the friction step, as the physics backend derives them."""
-    layout = spec.contact_layout()
-    n = spec.contacts_per_track
-    loads = [float(f) for f in layout.loads_n]
+def _scalars(spec: RobotSpec, dt: float) -> dict[str, float]:
     eps = spec.slip_epsilon_mps
-    c, cgy = spec.half_gauge_m, spec.com_offset_y_m
-    return {
-        "c": c, "cgx": spec.com_offset_x_m, "cgy": cgy,
-        "mux": spec.mu_long, "muy": spec.mu_lat,
-        "eps2": eps * eps, "inv_eps": 1.0 / eps,
-        "rr_l": spec.rolling_resistance * math.fsum(loads[:n]),
-        "rr_r": spec.rolling_resistance * math.fsum(loads[n:]),
-        "arm_l": c - cgy, "arm_r": c + cgy,
-        "radius": spec.wheel_radius_m,
-        "lag": lag_factor(dt, spec.wheel_time_constant_s),
-        "wmax": spec.max_wheel_speed_radps,
-        "top_speed": spec.max_track_speed_mps,
-        "xs": [float(x) for x in layout.x_m[:n]],
-        "nl": loads[:n],
-        "nr": loads[n:],
-    }
+    return {"eps2": eps * eps, "radius": spec.wheel_radius_m,
+            "lag": lag_factor(dt, spec.wheel_time_constant_s),
+            "wmax": spec.max_wheel_speed_radps, "mass": spec.mass_kg,
+            "inertia": spec.moment_of_inertia, "top_speed": spec.max_track_speed_mps}
+
+
+def flat_terms(spec: RobotSpec) -> list[ContactTerms]:
+    """A robot's flat-ground contacts, exactly as its physics backend builds them."""
+    layout = Layout(spec)
+    return contact_terms(spec, layout, *robot_coefficients(spec, len(layout.loads)))
 
 
 @dataclass(slots=True)
 class Constants:
-    """Per-robot constants, each an (R,) array (contact rows are (R, n)); rows are updatable."""
+    """Per-robot constants as (R,) arrays, and the flat-ground contacts over robots."""
 
-    values: dict[str, FloatArray] = field(default_factory=dict)
+    values: dict[str, FloatArray]
+    flat: list[ContactTerms]
 
     @classmethod
     def of(cls, specs: Sequence[RobotSpec], dt: float) -> Constants:
-        """The constants of ``specs``, one row per robot."""
-        rows = [robot_constants(s, dt) for s in specs]
-        return cls({key: np.array([r[key] for r in rows], dtype=np.float64)
-                    for key in (*_COLUMNS, "xs", "nl", "nr")})
+        """The constants of ``specs``, one entry per robot."""
+        rows = [_scalars(s, dt) for s in specs]
+        values = {key: np.array([r[key] for r in rows], dtype=np.float64) for key in _SCALARS}
+        flats = [flat_terms(s) for s in specs]
+        flat = []
+        for k in range(len(flats[0])):
+            fields = [np.array([f[k][j] for f in flats], dtype=np.float64) for j in range(8)]
+            flat.append(ContactTerms(fields[0], fields[1], flats[0][k].side, *fields[3:]))
+        return cls(values, flat)
 
     def set_row(self, i: int, spec: RobotSpec, dt: float) -> None:
-        """Replace robot ``i``'s constants by those of ``spec``."""
-        for key, value in robot_constants(spec, dt).items():
+        """Replace robot ``i``'s constants by those of ``spec`` (same contact count)."""
+        for key, value in _scalars(spec, dt).items():
             self.values[key][i] = value
+        for k, term in enumerate(flat_terms(spec)):
+            for j, value in enumerate(term):
+                if j != 2:  # the side is shared by every robot
+                    self.flat[k][j][i] = value
 
     def __getitem__(self, key: str) -> FloatArray:
         return self.values[key]
 
 
-def tanh(x: FloatArray) -> FloatArray:
-    """``tanh`` element by element with the C library's ``math.tanh``, as the physics backend.
+def cos_sin(x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``cos`` and ``sin`` element by element with the C library's, as pymunk computes them.
 
-    numpy's own SIMD ``tanh`` differs from it in the last bit for about a third of the
-    arguments; a robot pressed flat against a wall turns such a difference into a
-    visible one, so the batch uses the very same function.
+    numpy's SIMD versions may differ from them in the last bit.
     """
-    return np.fromiter(map(math.tanh, x.ravel().tolist()), np.float64, x.size).reshape(x.shape)
+    values = x.tolist()
+    return (np.fromiter(map(math.cos, values), np.float64, x.size),
+            np.fromiter(map(math.sin, values), np.float64, x.size))
 
 
-def flat_wrench(
-    k: Constants, vx: FloatArray, vy: FloatArray, w: FloatArray, vl: FloatArray, vr: FloatArray
+def batch_wrench(
+    k: Constants,
+    snap: FloatArray,
+    wl: FloatArray,
+    wr: FloatArray,
+    dt: float,
+    own: Sequence[int] = (),
+    own_terms: OwnTerms | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Track force (body frame) [N] and torque about the CoG [N m] of every robot, flat ground.
+    """The force (world frame) [N] and torque [N m] the implicit step applies to each robot.
 
     Args:
         k: the robots' constants.
-        vx: body-frame surge of each geometric centre [m/s].
-        vy: body-frame sway [m/s].
-        w: yaw rates [rad/s].
-        vl: left belt speeds R W_l [m/s].
-        vr: right belt speeds R W_r [m/s].
+        snap: (R, 6) body records: angle [rad], x, y [m], CoM velocity x, y [m/s], yaw
+            rate [rad/s].
+        wl: (R,) left wheel speeds after the wheel loop [rad/s].
+        wr: (R,) right wheel speeds [rad/s].
+        dt: the physics step [s].
+        own: robots whose contacts depend on their pose (bumps, terrain).
+        own_terms: their contacts at a pose (``OwnTerms``).
     """
-    c, cgx, mux, muy = k["c"], k["cgx"], k["mux"], k["muy"]
-    eps2, inv_eps = k["eps2"], k["inv_eps"]
-    xs, nl, nr = k["xs"], k["nl"], k["nr"]
-    n = vx.shape[0]
-    ul = vx - w * c  # along-track velocity of the left track's points
-    ur = vx + w * c
-    sxl = ul - vl  # longitudinal slip, shared along a track
-    sxr = ur - vr
-    al = sxl * sxl + eps2
-    ar = sxr * sxr + eps2
-    zeros = np.zeros(n)
-    gl = gr = hy = hm = zeros  # 0 + x is x: the same sums as the physics backend
-    sqrt = np.sqrt
-    for j in range(xs.shape[1]):
-        xk = xs[:, j]
-        sy = vy + w * xk  # lateral slip, the same on both tracks
-        q = sy * sy
-        g = nl[:, j] / sqrt(al + q)
-        h = nr[:, j] / sqrt(ar + q)
-        gl = gl + g
-        gr = gr + h
-        g = (g + h) * sy
-        hy = hy + g
-        hm = hm + g * xk
-    t = tanh(np.concatenate([ul * inv_eps, ur * inv_eps]))
-    fl = -mux * sxl * gl - k["rr_l"] * t[:n]
-    fr = -mux * sxr * gr - k["rr_r"] * t[n:]
-    fx = fl + fr
-    fy = -muy * hy
-    tq = -muy * hm - cgx * fy - k["arm_l"] * fl + k["arm_r"] * fr
-    return fx, fy, tq
+    angle, w = snap[:, 0], snap[:, 5]
+    vwx, vwy = snap[:, 3], snap[:, 4]
+    co, si = cos_sin(angle)
+    # Body-frame velocity of the centre of mass.
+    vx = co * vwx + si * vwy
+    vy = co * vwy - si * vwx
+    vl, vr = k["radius"] * wl, k["radius"] * wr
+    sums = step_sums(vx, vy, w, vl, vr, k["eps2"], k.flat, np.sqrt, np.zeros(len(w)))
+    if own and own_terms is not None:
+        columns = [np.array(v, dtype=np.float64) for v in sums]
+        for i in own:
+            terms = own_terms(i, (float(snap[i, 1]), float(snap[i, 2])),
+                              (float(co[i]), float(si[i])))
+            if terms is None:
+                continue
+            one = step_sums(float(vx[i]), float(vy[i]), float(w[i]), float(vl[i]),
+                            float(vr[i]), float(k["eps2"][i]), terms, math.sqrt, 0.0)
+            for column, value in zip(columns, one, strict=True):
+                column[i] = value
+        sums = StepSums(*columns)
+    # The step is taken in the frame the body has at its end (turned by r dt).
+    ct, st = cos_sin(w * dt)
+    fx, fy, tq = implicit_wrench(
+        sums, k["mass"], k["inertia"], dt, (ct * vx + st * vy) - vx, (ct * vy - st * vx) - vy
+    )
+    co, si = co * ct - si * st, si * ct + co * st
+    return co * fx - si * fy, si * fx + co * fy, tq

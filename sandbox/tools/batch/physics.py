@@ -7,10 +7,10 @@ is clear of everything in its world (checked before every ``advance`` with the d
 can travel in it), its bare body lives in one shared space instead, which pymunk steps in
 one call for all of them; near a wall, rock or bump it steps in its own world. Per physics
 step the state of every shared body is read with one ``pymunk.batch`` call, the friction
-of every robot is computed with numpy (``sandbox.tools.batch.friction``) and written
-back with one call. So each robot follows the path a single-robot
-:class:`~sandbox.backends.physics.PhysicsBackend` run follows, bit for bit, and the cost
-per robot does not grow with the number of robots.
+step of every robot is computed with the physics backend's own functions on arrays
+(``sandbox.tools.batch.friction``) and written back with one call. So each robot follows
+the path a single-robot :class:`~sandbox.backends.physics.PhysicsBackend` run follows, bit
+for bit, and the cost per robot does not grow with the number of robots.
 
 A batch of fewer than ``VECTOR_MIN_ROBOTS`` robots steps each robot with its own
 :class:`~sandbox.backends.physics.PhysicsBackend` instead: numpy's cost per call outweighs
@@ -31,18 +31,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from sandbox.backends import RobotState
 from sandbox.backends.physics import (
+    ContactTerms,
+    Layout,
     PhysicsBackend,
-    bumps_under_tracks,
-    check_stability,
-    contact_points,
     new_space,
+    pose_terms,
+    robot_coefficients,
     robot_state,
-    track_wrench,
 )
-from sandbox.tools.batch.friction import Constants, flat_wrench
+from sandbox.tools.batch.friction import Constants, batch_wrench
 from sandbox.tools.batch.world import CLEARANCE_M, World
 from sandbox.world.errors import LevelError
 from sandbox.world.level import Level
+from sandbox.world.terrain import TerrainMap
 from sandbox.world.types import Pose, WheelSpeeds
 
 FloatArray = NDArray[np.float64]
@@ -82,8 +83,7 @@ class BatchPhysics:
             from ``VECTOR_MIN_ROBOTS`` robots on. Both give the same bits.
 
     Raises:
-        LevelError: the levels are not compatible, or a robot's friction step would be
-            unstable (``sandbox.backends.physics.check_stability``).
+        LevelError: the levels are not compatible.
     """
 
     def __init__(self, levels: Sequence[Level], *, vectorize: bool | None = None) -> None:
@@ -93,10 +93,8 @@ class BatchPhysics:
         self.levels = list(levels)
         self.n = len(levels)
         self.dt = 1.0 / levels[0].timing.physics_hz
-        for level in levels:
-            check_stability(level.robot, self.dt)
         self._k = Constants.of([lv.robot for lv in levels], self.dt)
-        self._contacts = [contact_points(lv.robot) for lv in levels]
+        self._own = [_OwnContacts(lv) for lv in levels]
         self._read = pmb.Buffer()
         self._ids = pmb.Buffer()
         self._shared = new_space()
@@ -174,10 +172,9 @@ class BatchPhysics:
         """
         if level is not None:
             check_compatible([level], self.levels[0])
-            check_stability(level.robot, self.dt)
             self.levels[i] = level
             self._k.set_row(i, level.robot, self.dt)
-            self._contacts[i] = contact_points(level.robot)
+            self._own[i] = _OwnContacts(level)
         level = self.levels[i]
         start = Pose(*level.start_pose_rad) if pose is None else pose
         if not self.vectorized:
@@ -255,12 +252,12 @@ class BatchPhysics:
         self._place(steps)
 
         n, dt = self.n, self.dt
-        lag, radius = k["lag"], k["radius"]
-        cgx, cgy = k["cgx"], k["cgy"]
+        lag = k["lag"]
         worlds = self._worlds
         inside = [i for i in range(n) if worlds[i].inside]
         bodies = [worlds[i].body for i in inside]
         world_steps = [worlds[i].space.step for i in inside]
+        terrain = [i for i in range(n) if not self._own[i].terrain.empty]
         free = np.array(self._free, dtype=np.intp)
         shared = self._shared
         read = self._read
@@ -268,9 +265,9 @@ class BatchPhysics:
         out_buf = pmb.Buffer()
         out_buf.set_float_buf(out)
         snap = self._snap
-        cos, sin = np.cos, np.sin
         wl, wr = self._wl, self._wr
         contact_steps = self._contact_steps
+        own_terms = self._own_terms
 
         for _ in range(steps):
             wl = wl + lag * (cmd_l - wl)
@@ -283,34 +280,14 @@ class BatchPhysics:
                 bx, by = body.position
                 bvx, bvy = body.velocity
                 snap[i] = (body.angle, bx, by, bvx, bvy, body.angular_velocity)
-            angle, vwx, vwy, w = snap[:, 0], snap[:, 3], snap[:, 4], snap[:, 5]
-            co, si = cos(angle), sin(angle)
-            vx = co * vwx + si * vwy + w * cgy
-            vy = co * vwy - si * vwx - w * cgx
-            vl, vr = radius * wl, radius * wr
-            fx, fy, tq = flat_wrench(k, vx, vy, w, vl, vr)
+            own = sorted({*terrain, *(i for i in inside if worlds[i].on_bumps)})
+            fx, fy, tq = batch_wrench(k, snap, wl, wr, dt, own, own_terms)
             for i, body in zip(inside, bodies, strict=True):
-                world = worlds[i]
-                if world.on_bumps:
-                    # The physics backend's own point-by-point form, with its own reads.
-                    rotation = body.rotation_vector
-                    near = bumps_under_tracks(
-                        self.levels[i].robot, [world.bumps[j] for j in world.on_bumps],
-                        body.position, rotation,
-                    )
-                    if near:
-                        fx[i], fy[i], tq[i] = track_wrench(
-                            self.levels[i].robot, self._contacts[i], float(vx[i]),
-                            float(vy[i]), float(w[i]), float(vl[i]), float(vr[i]), near,
-                            body.position, rotation,
-                        )
-                c, s = float(co[i]), float(si[i])
-                fxi, fyi = float(fx[i]), float(fy[i])
-                body.force = (c * fxi - s * fyi, s * fxi + c * fyi)
+                body.force = (float(fx[i]), float(fy[i]))
                 body.torque = float(tq[i])
             if len(free):
-                out[:, 0] = (co * fx - si * fy)[free]
-                out[:, 1] = (si * fx + co * fy)[free]
+                out[:, 0] = fx[free]
+                out[:, 1] = fy[free]
                 out[:, 2] = tq[free]
                 pmb.set_space_bodies(shared, _WRITE, out_buf)
                 shared.step(dt)
@@ -325,6 +302,18 @@ class BatchPhysics:
         self._refresh()
 
     # ------------------------------------------------------------------ worlds
+
+    def _own_terms(
+        self, i: int, position: tuple[float, float], rotation: tuple[float, float]
+    ) -> list[ContactTerms] | None:
+        """Robot i's contacts at its pose (terrain, bumps), as its physics backend has them."""
+        world = self._worlds[i]
+        own = self._own[i]
+        if own.terrain.empty and not world.on_bumps:
+            return None
+        bumps = [world.bumps[j] for j in world.on_bumps]
+        return pose_terms(own.spec, own.layout, own.terrain, own.coefficients, bumps,
+                          position, rotation)
 
     def _place(self, steps: int) -> None:
         """Move each robot into its world when it may reach something there, else out."""
@@ -365,6 +354,16 @@ class BatchPhysics:
             px, py = body.position
             vwx, vwy = body.velocity
             self._snap[i] = (body.angle, px, py, vwx, vwy, body.angular_velocity)
+
+
+class _OwnContacts:
+    """What a robot needs for its pose-dependent contacts (as its physics backend keeps it)."""
+
+    def __init__(self, level: Level) -> None:
+        self.spec = level.robot
+        self.layout = Layout(self.spec)
+        self.coefficients = robot_coefficients(self.spec, len(self.layout.loads))
+        self.terrain = TerrainMap.from_level(level)
 
 
 def _backend(level: Level) -> PhysicsBackend:
