@@ -290,6 +290,9 @@ class TrackingVectorEnv(VectorEnv[Any, Any, Any]):
 
     def _reference_now(self) -> FloatArray:
         k = np.minimum(self._k, self._total)
+        first = self._refs[0]
+        if all(ref is first for ref in self._refs):  # one path for all: one gather
+            return first[k]
         return np.array([ref[j] for ref, j in zip(self._refs, k.tolist(), strict=True)])
 
     def _measure(self, rows: list[int], true: FloatArray) -> None:
@@ -313,9 +316,8 @@ class TrackingVectorEnv(VectorEnv[Any, Any, Any]):
         poses = self._batch.poses()
         refs = self._reference_now()
         e1, e2, e3 = tracking_errors(poses, refs)
-        dt = np.array([1.0 / lv.timing.control_hz for lv in self._levels])
         values: dict[str, Any] = {
-            "t": self._k * dt,
+            "t": self._k * (1.0 / self._levels[0].timing.control_hz),
             "seed": self._seeds.copy(),
             "position_error_m": np.hypot(e1, e2),
             "heading_error_rad": np.remainder(e3 + np.pi, 2.0 * np.pi) - np.pi,

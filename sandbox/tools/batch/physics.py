@@ -156,6 +156,7 @@ class BatchPhysics:
         self._free = []
         self._worlds = [World(level, pose) for level, pose in zip(self.levels, poses,
                                                                    strict=True)]
+        self._obstacles = _Obstacles(self._worlds)
         self._wl[:] = 0.0
         self._wr[:] = 0.0
         self._robot_steps[:] = 0
@@ -187,6 +188,8 @@ class BatchPhysics:
             self._free.remove(i)
             self._read_order()
         self._worlds[i] = World(level, start)
+        if level is not old.level:
+            self._obstacles = _Obstacles(self._worlds)
         self._wl[i] = self._wr[i] = 0.0
         self._robot_steps[i] = 0
         self._contact_steps[i] = 0
@@ -321,15 +324,20 @@ class BatchPhysics:
         x, y = snap[:, 1], snap[:, 2]
         speed = np.hypot(snap[:, 3], snap[:, 4])
         travel = (speed + self._k["top_speed"]) * (steps * self.dt)
+        clear = self._obstacles.clear(x, y, travel)
+        # Robots in their worlds (open contacts) and worlds with movable rocks: one by one.
+        inside = np.array([w.inside for w in self._worlds])
+        for i in np.flatnonzero(inside | self._obstacles.movable).tolist():
+            clear[i] = self._worlds[i].clear(float(x[i]), float(y[i]), float(travel[i]))
         changed = False
-        for i, world in enumerate(self._worlds):
-            clear = world.clear(float(x[i]), float(y[i]), float(travel[i]))
-            if clear and world.inside:
+        for i in np.flatnonzero(clear == inside).tolist():  # those that change place
+            world = self._worlds[i]
+            if clear[i]:
                 world.leave()
                 self._shared.add(world.body)
                 self._free.append(i)
                 changed = True
-            elif not clear and not world.inside:
+            else:
                 self._shared.remove(world.body)
                 self._free.remove(i)
                 world.enter()
@@ -349,11 +357,54 @@ class BatchPhysics:
 
     def _refresh(self) -> None:
         """Read every robot's (angle, x, y, vx, vy, w) for ``poses`` and the next placement."""
+        if self._free:
+            self._read.clear()
+            pmb.get_space_bodies(self._shared, _READ, self._read)
+            self._snap[self._free] = np.frombuffer(
+                self._read.float_buf(), dtype=np.float64).reshape(-1, 6)
         for i, world in enumerate(self._worlds):
-            body = world.body
-            px, py = body.position
-            vwx, vwy = body.velocity
-            self._snap[i] = (body.angle, px, py, vwx, vwy, body.angular_velocity)
+            if world.inside:
+                body = world.body
+                px, py = body.position
+                vwx, vwy = body.velocity
+                self._snap[i] = (body.angle, px, py, vwx, vwy, body.angular_velocity)
+
+
+class _Obstacles:
+    """What every robot's world holds, as arrays over robots, for the placement test.
+
+    The walls of each arena and the circles of its bumps and immovable rocks (padded to the
+    same count with circles that reach nowhere); worlds with movable rocks are flagged and
+    tested one by one (``World.clear``).
+    """
+
+    def __init__(self, worlds: Sequence[World]) -> None:
+        n = len(worlds)
+        levels = [w.level for w in worlds]
+        self.walls = np.array([lv.arena.walls for lv in levels])
+        self.width = np.array([lv.arena.width_m for lv in levels])
+        self.height = np.array([lv.arena.height_m for lv in levels])
+        self.reach = np.array([w.reach_m for w in worlds])
+        self.movable = np.array([bool(w.moving_rocks) for w in worlds])
+        circles = [[(s.x_m, s.y_m, s.radius_m) for s in w.bumps]
+                   + [(s.x_m, s.y_m, s.radius_m) for s in w.rock_specs if s.mass_kg == 0.0]
+                   for w in worlds]
+        m = max((len(c) for c in circles), default=0)
+        self.circles = np.full((n, m, 3), [np.inf, np.inf, 0.0])
+        for i, c in enumerate(circles):
+            if c:
+                self.circles[i, : len(c)] = c
+
+    def clear(self, x: FloatArray, y: FloatArray, travel: FloatArray) -> NDArray[np.bool_]:
+        """Per robot: whether it stays clear of its arena's walls and stones (``World.clear``)."""
+        reach = self.reach + travel + CLEARANCE_M
+        near = self.walls & ((x - reach < 0.0) | (y - reach < 0.0)
+                             | (x + reach > self.width) | (y + reach > self.height))
+        if self.circles.shape[1]:
+            c = self.circles
+            gap = np.hypot(x[:, None] - c[:, :, 0], y[:, None] - c[:, :, 1])
+            near |= (gap < reach[:, None] + c[:, :, 2]).any(axis=1)
+        return ~near
 
 
 class _OwnContacts:
