@@ -79,7 +79,8 @@ class Constants:
         for k, term in enumerate(flat_terms(spec)):
             for j, value in enumerate(term):
                 if j != 2:  # the side is shared by every robot
-                    self.flat[k][j][i] = value
+                    column: FloatArray = self.flat[k][j]  # type: ignore[assignment]
+                    column[i] = value
 
     def __getitem__(self, key: str) -> FloatArray:
         return self.values[key]
