@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sandbox.backends.physics import (
+    RELINEARISATIONS,
     ContactTerms,
     Layout,
     StepSums,
@@ -124,23 +125,36 @@ def batch_wrench(
     vx = co * vwx + si * vwy
     vy = co * vwy - si * vwx
     vl, vr = k["radius"] * wl, k["radius"] * wr
-    sums = step_sums(vx, vy, w, vl, vr, k["eps2"], k.flat, np.sqrt, np.zeros(len(w)))
-    if own and own_terms is not None:
-        columns = [np.array(v, dtype=np.float64) for v in sums]
+    eps2, zeros = k["eps2"], np.zeros(len(w))
+    mine: list[tuple[int, list[ContactTerms]]] = []
+    if own_terms is not None:
         for i in own:
             terms = own_terms(i, (float(snap[i, 1]), float(snap[i, 2])),
                               (float(co[i]), float(si[i])))
-            if terms is None:
-                continue
-            one = step_sums(float(vx[i]), float(vy[i]), float(w[i]), float(vl[i]),
-                            float(vr[i]), float(k["eps2"][i]), terms, math.sqrt, 0.0)
+            if terms is not None:
+                mine.append((i, terms))
+
+    def sums_at(ux: FloatArray, uy: FloatArray, uw: FloatArray) -> StepSums:
+        sums = step_sums(ux, uy, uw, vl, vr, eps2, k.flat, np.sqrt, zeros)
+        if not mine:
+            return sums
+        columns = [np.array(v, dtype=np.float64) for v in sums]
+        for i, terms in mine:
+            one = step_sums(float(ux[i]), float(uy[i]), float(uw[i]), float(vl[i]),
+                            float(vr[i]), float(eps2[i]), terms, math.sqrt, 0.0)
             for column, value in zip(columns, one, strict=True):
                 column[i] = value
-        sums = StepSums(*columns)
+        return StepSums(*columns)
+
+    mass, inertia = k["mass"], k["inertia"]
     # The step is taken in the frame the body has at its end (turned by r dt).
     ct, st = cos_sin(w * dt)
-    fx, fy, tq = implicit_wrench(
-        sums, k["mass"], k["inertia"], dt, (ct * vx + st * vy) - vx, (ct * vy - st * vx) - vy
-    )
+    qx, qy = ct * vx + st * vy, ct * vy - st * vx
+    fx, fy, tq = implicit_wrench(sums_at(vx, vy, w), mass, inertia, dt, qx - vx, qy - vy)
+    for _ in range(RELINEARISATIONS):
+        # Relinearise at the step's end velocity, as the physics backend does.
+        ex, ey, ew = qx + dt * fx / mass, qy + dt * fy / mass, w + dt * tq / inertia
+        fx, fy, tq = implicit_wrench(sums_at(ex, ey, ew), mass, inertia, dt, qx - ex,
+                                     qy - ey, w - ew)
     co, si = co * ct - si * st, si * ct + co * st
     return co * fx - si * fy, si * fx + co * fy, tq
