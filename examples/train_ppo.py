@@ -10,7 +10,11 @@ plots them.
 Needs the optional ``rl`` extra (``pip install 'skidsteer[rl]'``: stable-baselines3 and
 torch). Run from the repository root::
 
-    python examples/train_ppo.py --steps 200000 --out ppo-run
+    python examples/train_ppo.py --steps 200000 --envs 1 --out ppo-run
+
+PPO collects ``n_steps = 2048`` steps per robot before each update, so with more robots it
+makes fewer updates in the same number of steps: 200k steps are 97 updates with one robot
+but 24 with four.
 
 Stable-Baselines3 steps a ``VecEnv`` that resets a sub-environment in the step that ends
 it; :class:`SB3VecEnv` adapts :class:`sandbox.gym.vector.TrackingVectorEnv` built with
@@ -182,7 +186,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Train, evaluate along the way, write the curve and a summary."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=200_000, help="training steps")
-    parser.add_argument("--envs", type=int, default=4, help="robots of the vector environment")
+    parser.add_argument("--envs", type=int, default=1,
+                        help="robots of the vector environment (PPO's rollout is 2048 x this)")
     parser.add_argument("--level", default="paper-circle")
     parser.add_argument("--train-duration", type=float, default=10.0,
                         help="training episode length [s] (evaluation: the level's)")
