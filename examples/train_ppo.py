@@ -166,16 +166,16 @@ def plot(rows: list[dict[str, float]], out: Path, goal_m: float) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    steps = [r["steps"] for r in rows]
+    steps = [r["steps"] / 1000 for r in rows]
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.4))
     ax1.plot(steps, [100 * r["mean_position_error_m"] for r in rows], "o-")
     ax1.axhline(100 * goal_m, color="k", ls="--", lw=1, label=f"goal {100 * goal_m:.0f} cm")
     ax1.set_yscale("log")
-    ax1.set_xlabel("training steps")
+    ax1.set_xlabel("training steps [thousands]")
     ax1.set_ylabel("mean position error [cm]")
     ax1.legend()
     ax2.plot(steps, [r["return"] for r in rows], "o-")
-    ax2.set_xlabel("training steps")
+    ax2.set_xlabel("training steps [thousands]")
     ax2.set_ylabel("episode return (60 s)")
     fig.suptitle("PPO on paper-circle (default hyperparameters + VecNormalize)")
     fig.tight_layout()
