@@ -118,3 +118,13 @@ def add_run_options(parser: argparse.ArgumentParser, level_optional: bool = Fals
         "--set", action="append", metavar="KEY=VALUE",
         help="override a level field by dotted path, e.g. robot.com_offset_x_m=0.02",
     )
+
+
+def level_or_default(arg: str | None, overrides: Sequence[str]) -> Any:
+    """The level ``arg`` names, or (no argument) the default level, with ``--set`` items."""
+    from sandbox.world.level import default_level, load_level
+    from sandbox.world.shipped import resolve_level
+
+    if arg:
+        return load_level(resolve_level(arg), overrides)
+    return default_level(overrides)
