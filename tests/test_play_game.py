@@ -255,7 +255,7 @@ def test_no_display_is_one_line_pointing_at_headless_replay(tmp_path: Path) -> N
          "--headless", "--backend", "kinematic", "--no-plots", "--out", str(tmp_path)],
         capture_output=True, text=True, env=env, cwd=ROOT, timeout=120,
     )
-    assert proc.returncode in (0, 3), proc.stderr  # ran (and was cut short by --max-frames)
+    assert proc.returncode == 0, proc.stderr  # ended as asked by --max-frames: exit 0, truncated
     assert (tmp_path / "summary.json").is_file()
 
 
@@ -266,7 +266,7 @@ def test_play_video_records_what_the_window_shows(tmp_path: Path, monkeypatch: A
     video = tmp_path / "play.mp4"
     code = play_main(["play", "paper-line", "--backend", "kinematic", "--max-frames", "60",
                       "--out", str(tmp_path / "o"), "--no-plots", "--video", str(video)])
-    assert code == 3
+    assert code == 0  # --max-frames ends the session as the user asked
     with av.open(str(video)) as container:
         assert container.streams.video[0].codec_context.name == "h264"
         frames = [f.to_ndarray(format="rgb24") for f in container.decode(video=0)]
