@@ -40,6 +40,7 @@ from sandbox.backends.physics import (
     COLLISION_WALL,
     RELINEARISATIONS,
     ContactTerms,
+    FlatTrack,
     Layout,
     StepSums,
     add_bump_sensor,
@@ -47,6 +48,8 @@ from sandbox.backends.physics import (
     add_rock,
     add_walls,
     contact_terms,
+    flat_sums,
+    flat_tracks,
     implicit_wrench,
     new_space,
     non_robot_shape,
@@ -87,6 +90,7 @@ class _Params:
     mass: FloatArray
     inertia: FloatArray
     flat: list[ContactTerms]
+    tracks: tuple[FlatTrack, ...]
 
 
 def _check_compatible(levels: Sequence[Level]) -> None:
@@ -151,6 +155,7 @@ class BatchPhysics:
             mass=col([s.mass_kg for s in specs]),
             inertia=col([s.moment_of_inertia for s in specs]),
             flat=flat,
+            tracks=flat_tracks(flat),
         )
         self._specs = specs
         self._layouts = layouts
@@ -300,7 +305,7 @@ class BatchPhysics:
     ) -> StepSums:
         """Every robot's contact sums: flat ground on arrays, the ``own`` robots one by one."""
         p = self._p
-        sums = step_sums(vx, vy, w, vl, vr, p.eps2, p.flat, np.sqrt, np.zeros(self.n))
+        sums = flat_sums(vx, vy, w, vl, vr, p.eps2, p.tracks, np.sqrt, np.zeros(self.n))
         if not own:
             return sums
         columns = [np.array(v, dtype=np.float64) for v in sums]

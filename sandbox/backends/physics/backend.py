@@ -12,6 +12,8 @@ emerge from the contact forces.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pymunk
@@ -27,6 +29,9 @@ from sandbox.backends.physics.contacts import (
 from sandbox.backends.physics.friction import (
     RELINEARISATIONS,
     ContactTerms,
+    StepSums,
+    flat_sums,
+    flat_tracks,
     implicit_wrench,
     step_sums,
 )
@@ -99,6 +104,7 @@ class PhysicsBackend:
         self._layout = Layout(spec)
         self._coefficients = robot_coefficients(spec, len(self._layout.loads))
         self._flat = contact_terms(spec, self._layout, *self._coefficients)
+        self._flat_tracks = flat_tracks(self._flat)
         self._terrain = TerrainMap.from_level(level)
         self._bumps = [s for s in level.stones if isinstance(s, Bump)]
         self._rock_specs = [s for s in level.stones if isinstance(s, Rock)]
@@ -153,10 +159,13 @@ class PhysicsBackend:
         body, step = self._body, self._space.step
         on_bumps, touching = self._on_bumps, self._touching
         terrain = not self._terrain.empty
+        flat = self._flat_tracks
         sqrt, cos, sin = math.sqrt, math.cos, math.sin
         wl, wr = self._wl, self._wr
         contact_steps = self._contact_steps
         fx = fy = tq = 0.0
+        sums_of: Callable[..., StepSums]
+        terms: Any  # the contacts for step_sums or the tracks for flat_sums
 
         for _ in range(steps):
             wl += lag * (cmd_l - wl)
@@ -167,8 +176,13 @@ class PhysicsBackend:
             # Body-frame velocity of the centre of mass.
             vx = co * vwx + si * vwy
             vy = co * vwy - si * vwx
-            terms = self._terms(body, (co, si)) if on_bumps or terrain else self._flat
-            sums = step_sums(vx, vy, w, radius * wl, radius * wr, eps2, terms, sqrt, 0.0)
+            vl, vr = radius * wl, radius * wr
+            if on_bumps or terrain:
+                # Samples on their own terrain, pivots on bumps: the general sums.
+                sums_of, terms = step_sums, self._terms(body, (co, si))
+            else:
+                sums_of, terms = flat_sums, flat
+            sums = sums_of(vx, vy, w, vl, vr, eps2, terms, sqrt, 0.0)
             # The step is taken in the frame the body has at its end (turned by r dt).
             ct, st = cos(w * dt), sin(w * dt)
             qx, qy = ct * vx + st * vy, ct * vy - st * vx
@@ -176,7 +190,7 @@ class PhysicsBackend:
             for _ in range(RELINEARISATIONS):
                 # Relinearise at the step's end velocity (the frame's own reading).
                 ex, ey, ew = qx + dt * fx / mass, qy + dt * fy / mass, w + dt * tq / inertia
-                sums = step_sums(ex, ey, ew, radius * wl, radius * wr, eps2, terms, sqrt, 0.0)
+                sums = sums_of(ex, ey, ew, vl, vr, eps2, terms, sqrt, 0.0)
                 fx, fy, tq = implicit_wrench(sums, mass, inertia, dt, qx - ex, qy - ey, w - ew)
             co, si = co * ct - si * st, si * ct + co * st
             body.force = (co * fx - si * fy, si * fx + co * fy)

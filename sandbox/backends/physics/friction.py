@@ -205,6 +205,119 @@ def step_sums(
     return StepSums(fx, fy, tq, kxx, kyy, kxr, kyr, krr, bl, br)
 
 
+class FlatTrack(NamedTuple):
+    """One track's flat-ground samples, grouped for :func:`flat_sums` (floats or arrays).
+
+    On flat ground every sample of a track lies on the track's line (the same b), carries
+    no push and shares the robot's coefficients, so the sums factor: the along-track slip
+    and the rolling resistance are the track's, and only the cross slip v_y + r a_k and
+    the friction ellipse's 1 / rho_k differ from sample to sample.
+
+    Attributes:
+        side: 0 for the left track, 1 for the right.
+        b: the track line's y from the centre of mass [m].
+        n_roll: sum of load times rolling resistance over the samples [N].
+        samples: per sample (a_k, N_k mu_long, N_k mu_lat, N_k mu_lat a_k,
+            N_k mu_lat a_k^2) [m, N, N, N m, N m^2].
+    """
+
+    side: int
+    b: Num
+    n_roll: Num
+    samples: tuple[tuple[Num, Num, Num, Num, Num], ...]
+
+
+def flat_tracks(contacts: Sequence[ContactTerms]) -> tuple[FlatTrack, ...]:
+    """Group flat-ground contacts by track for :func:`flat_sums`.
+
+    Args:
+        contacts: every sample of both tracks, without pivots or pushes (as
+            ``contacts.contact_terms`` builds them with no bumps).
+    """
+    tracks = []
+    for side in (0, 1):
+        own = [c for c in contacts if c.side == side]
+        if not own:
+            continue
+        n_roll = own[0].n_roll
+        for c in own[1:]:
+            n_roll = n_roll + c.n_roll
+        samples = tuple(
+            (c.a, c.n_mu_long, c.n_mu_lat, c.n_mu_lat * c.a, c.n_mu_lat * c.a * c.a)
+            for c in own
+        )
+        tracks.append(FlatTrack(side, own[0].b, n_roll, samples))
+    return tuple(tracks)
+
+
+def flat_sums(
+    vx: Num,
+    vy: Num,
+    w: Num,
+    v_left: Num,
+    v_right: Num,
+    eps2: Num,
+    tracks: Sequence[FlatTrack],
+    sqrt: Callable[[Num], Num],
+    zero: Num,
+) -> StepSums:
+    """:func:`step_sums` for flat ground, factored by track (the same law, fewer operations).
+
+    Per track with line b and belt V: u_x = v_x - r b and s_x = u_x - V are the track's,
+    and with g_k = 1 / sqrt(s_x^2 + (v_y + r a_k)^2 + v_eps^2) the sums are
+    X = sum N_k mu_long g_k, Y = sum N_k mu_lat g_k, Y_a = sum N_k mu_lat a_k g_k and
+    Y_aa = sum N_k mu_lat a_k^2 g_k; with C_r = f_r N / sqrt(u_x^2 + v_eps^2):
+    f_x = -X s_x - C_r u_x, f_y = -(v_y Y + r Y_a), torque -(v_y Y_a + r Y_aa) - b f_x,
+    K_00 = X + C_r, K_11 = Y, -K_02 = (X + C_r) b, K_12 = Y_a, K_22 = (X + C_r) b^2 + Y_aa.
+
+    Args:
+        vx: body-frame velocity of the centre of mass along x [m/s].
+        vy: the same along y [m/s].
+        w: yaw rate [rad/s].
+        v_left: left belt speed R W_l [m/s].
+        v_right: right belt speed R W_r [m/s].
+        eps2: v_eps^2 [m^2/s^2].
+        tracks: the grouped contacts (:func:`flat_tracks`).
+        sqrt: ``math.sqrt`` for floats, ``numpy.sqrt`` for arrays.
+        zero: 0.0, or an array of zeros, to start the sums.
+
+    Returns:
+        The sums (:class:`StepSums`), equal to :func:`step_sums` up to rounding.
+    """
+    fx = fy = tq = kxx = kyy = kxr = kyr = krr = zero
+    bl = br = zero
+    for side, b, n_roll, samples in tracks:
+        ux = vx - w * b
+        sx = ux - (v_left if side == 0 else v_right)
+        base = sx * sx + eps2
+        x_sum = y_sum = ya_sum = yaa_sum = zero
+        for a, nmx, nmy, nmya, nmyaa in samples:
+            uy = vy + w * a
+            g = 1.0 / sqrt(base + uy * uy)
+            x_sum = x_sum + nmx * g
+            y_sum = y_sum + nmy * g
+            ya_sum = ya_sum + nmya * g
+            yaa_sum = yaa_sum + nmyaa * g
+        cr = n_roll / sqrt(ux * ux + eps2)
+        belt = x_sum * sx
+        ftx = -belt - cr * ux
+        fx = fx + ftx
+        fy = fy - (vy * y_sum + w * ya_sum)
+        tq = tq - ((vy * ya_sum + w * yaa_sum) + b * ftx)
+        cx = x_sum + cr
+        cxb = cx * b
+        kxx = kxx + cx
+        kyy = kyy + y_sum
+        kxr = kxr + cxb
+        kyr = kyr + ya_sum
+        krr = krr + (cxb * b + yaa_sum)
+        if side == 0:
+            bl = belt
+        else:
+            br = belt
+    return StepSums(fx, fy, tq, kxx, kyy, kxr, kyr, krr, bl, br)
+
+
 def implicit_wrench(
     sums: StepSums, mass: Num, inertia: Num, dt: float, turn_x: Num, turn_y: Num,
     turn_w: Num = 0.0,
