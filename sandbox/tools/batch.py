@@ -39,6 +39,7 @@ from sandbox.backends.physics import (
     COLLISION_ROCK,
     COLLISION_WALL,
     RELINEARISATIONS,
+    SETTLED_MPS,
     ContactTerms,
     FlatTrack,
     Layout,
@@ -54,6 +55,7 @@ from sandbox.backends.physics import (
     new_space,
     non_robot_shape,
     pose_terms,
+    relinearisation_gap,
     robot_coefficients,
     robot_state,
     rock_poses,
@@ -277,10 +279,20 @@ class BatchPhysics:
             ct, st = _cos(wdt), _sin(wdt)
             qx, qy = ct * vx + st * vy, ct * vy - st * vx
             fx, fy, tq = implicit_wrench(sums, mass, inertia, dt, qx - vx, qy - vy)
+            # As in the physics backend, a robot stops relinearising once its step settles.
+            px, py, pw = qx, qy, w
+            active = np.ones(n, dtype=bool)
             for _it in range(RELINEARISATIONS):
                 ex, ey, ew = qx + dt * fx / mass, qy + dt * fy / mass, w + dt * tq / inertia
+                active &= relinearisation_gap(ex, ey, ew, px, py, pw) >= SETTLED_MPS
+                if not active.any():
+                    break
+                px, py, pw = ex, ey, ew
                 sums = self._sums(ex, ey, ew, vl, vr, own, own_terms)
-                fx, fy, tq = implicit_wrench(sums, mass, inertia, dt, qx - ex, qy - ey, w - ew)
+                nfx, nfy, ntq = implicit_wrench(sums, mass, inertia, dt, qx - ex, qy - ey,
+                                                w - ew)
+                fx, fy = np.where(active, nfx, fx), np.where(active, nfy, fy)
+                tq = np.where(active, ntq, tq)
             co, si = co * ct - si * st, si * ct + co * st
             out[:n, 0] = co * fx - si * fy
             out[:n, 1] = si * fx + co * fy

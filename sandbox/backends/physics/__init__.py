@@ -22,6 +22,7 @@ from sandbox.backends.physics.bumps import (
 from sandbox.backends.physics.contacts import Layout, contact_terms, robot_coefficients
 from sandbox.backends.physics.friction import (
     RELINEARISATIONS,
+    SETTLED_MPS,
     ContactTerms,
     FlatTrack,
     StepSums,
@@ -29,6 +30,7 @@ from sandbox.backends.physics.friction import (
     flat_sums,
     flat_tracks,
     implicit_wrench,
+    relinearisation_gap,
     rolling_resistance,
     step_sums,
 )
@@ -58,6 +60,7 @@ __all__ = [
     "COLLISION_SLOP_M",
     "COLLISION_WALL",
     "RELINEARISATIONS",
+    "SETTLED_MPS",
     "WALL_THICKNESS_M",
     "ContactTerms",
     "FlatTrack",
@@ -80,6 +83,7 @@ __all__ = [
     "new_space",
     "non_robot_shape",
     "pose_terms",
+    "relinearisation_gap",
     "robot_coefficients",
     "robot_state",
     "rock_poses",

@@ -28,11 +28,13 @@ from sandbox.backends.physics.contacts import (
 )
 from sandbox.backends.physics.friction import (
     RELINEARISATIONS,
+    SETTLED_MPS,
     ContactTerms,
     StepSums,
     flat_sums,
     flat_tracks,
     implicit_wrench,
+    relinearisation_gap,
     step_sums,
 )
 from sandbox.backends.physics.space import (
@@ -187,9 +189,13 @@ class PhysicsBackend:
             ct, st = cos(w * dt), sin(w * dt)
             qx, qy = ct * vx + st * vy, ct * vy - st * vx
             fx, fy, tq = implicit_wrench(sums, mass, inertia, dt, qx - vx, qy - vy)
+            px, py, pw = qx, qy, w  # where the conductances were taken, end-of-step frame
             for _ in range(RELINEARISATIONS):
                 # Relinearise at the step's end velocity (the frame's own reading).
                 ex, ey, ew = qx + dt * fx / mass, qy + dt * fy / mass, w + dt * tq / inertia
+                if relinearisation_gap(ex, ey, ew, px, py, pw) < SETTLED_MPS:
+                    break
+                px, py, pw = ex, ey, ew
                 sums = sums_of(ex, ey, ew, vl, vr, eps2, terms, sqrt, 0.0)
                 fx, fy, tq = implicit_wrench(sums, mass, inertia, dt, qx - ex, qy - ey, w - ew)
             co, si = co * ct - si * st, si * ct + co * st

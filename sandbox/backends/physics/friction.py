@@ -42,10 +42,20 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 RELINEARISATIONS = 2
-"""Times each step is solved again with the conductances taken at the previous solution's
-end velocity [-]. Each one brings the step closer to the backward Euler step of the
-unfrozen law, which lets a contact start to slide within the step
+"""Times each step is at most solved again with the conductances taken at the previous
+solution's end velocity [-]. Each one brings the step closer to the backward Euler step of
+the unfrozen law, which lets a contact start to slide within the step
 (``docs/physics.md``, "The implicit step")."""
+
+SETTLED_MPS = 1e-6
+"""A step stops relinearising once its end velocity lies this close to the velocity its
+conductances were taken at (:func:`relinearisation_gap`) [m/s]: solving again would
+change the conductances by less than a part in 200 of the smallest slip scale v_eps
+(0.2 mm/s), so it would not move the result. In a steady turn this skips most solves."""
+
+GAP_LEVER_M = 0.05
+"""The lever that turns a yaw-rate difference into a contact's velocity difference in
+:func:`relinearisation_gap`: half the track's contact length [m]."""
 
 Num = Any
 """A float (one robot) or a float array (one value per robot of a batch): the same code
@@ -316,6 +326,19 @@ def flat_sums(
         else:
             br = belt
     return StepSums(fx, fy, tq, kxx, kyy, kxr, kyr, krr, bl, br)
+
+
+def relinearisation_gap(ex: Num, ey: Num, ew: Num, px: Num, py: Num, pw: Num) -> Num:
+    """How far the end velocity e lies from the velocity p the conductances were taken at.
+
+    |e_x - p_x| + |e_y - p_y| + ``GAP_LEVER_M`` |e_r - p_r| [m/s], an upper bound of the
+    change of a contact's velocity at the track's reach: below ``SETTLED_MPS`` the step
+    is settled and is not solved again.
+
+    >>> relinearisation_gap(0.1, 0.0, 1.0, 0.1, 0.0, 0.9) < 0.0051
+    True
+    """
+    return abs(ex - px) + abs(ey - py) + GAP_LEVER_M * abs(ew - pw)
 
 
 def implicit_wrench(
