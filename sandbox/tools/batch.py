@@ -313,15 +313,21 @@ class BatchPhysics:
         vl: FloatArray,
         vr: FloatArray,
         own: list[int],
-        own_terms: list[list[ContactTerms]],
+        own_terms: list[list[ContactTerms] | None],
     ) -> StepSums:
-        """Every robot's contact sums: flat ground on arrays, the ``own`` robots one by one."""
+        """Every robot's contact sums: flat ground on arrays, the ``own`` robots one by one.
+
+        An ``own`` robot whose contacts are the flat ground's after all (``None``) keeps
+        its flat sums.
+        """
         p = self._p
         sums = flat_sums(vx, vy, w, vl, vr, p.eps2, p.tracks, np.sqrt, np.zeros(self.n))
-        if not own:
+        if not any(t is not None for t in own_terms):
             return sums
         columns = [np.array(v, dtype=np.float64) for v in sums]
         for i, terms in zip(own, own_terms, strict=True):
+            if terms is None:
+                continue
             one = step_sums(float(vx[i]), float(vy[i]), float(w[i]), float(vl[i]),
                             float(vr[i]), float(p.eps2[i]), terms, math.sqrt, 0.0)
             for column, value in zip(columns, one, strict=True):

@@ -66,8 +66,11 @@ def pose_terms(
     bumps: list[Bump],
     position: tuple[float, float],
     rotation: tuple[float, float],
-) -> list[ContactTerms]:
+) -> list[ContactTerms] | None:
     """The contacts of a robot at a pose: each sample's terrain, pivots where it rests.
+
+    ``None`` when they are the flat-ground contacts (no terrain patches and no track
+    resting on a bump): the step then takes the factored flat sums.
 
     Args:
         spec: the robot.
@@ -83,6 +86,8 @@ def pose_terms(
         coefficients = (mu_long.tolist(), mu_lat.tolist(), roll.tolist())
     near = bumps_under_tracks(spec, bumps, position, rotation) if bumps else []
     pivots = track_pivots(spec, near, position, rotation, layout.side_loads) if near else []
+    if terrain.empty and not pivots:
+        return None
     return contact_terms(spec, layout, *coefficients, pivots)
 
 
@@ -179,11 +184,12 @@ class PhysicsBackend:
             vx = co * vwx + si * vwy
             vy = co * vwy - si * vwx
             vl, vr = radius * wl, radius * wr
-            if on_bumps or terrain:
-                # Samples on their own terrain, pivots on bumps: the general sums.
-                sums_of, terms = step_sums, self._terms(body, (co, si))
-            else:
+            terms = self._terms(body, (co, si)) if on_bumps or terrain else None
+            if terms is None:
                 sums_of, terms = flat_sums, flat
+            else:
+                # Samples on their own terrain, pivots on bumps: the general sums.
+                sums_of = step_sums
             sums = sums_of(vx, vy, w, vl, vr, eps2, terms, sqrt, 0.0)
             # The step is taken in the frame the body has at its end (turned by r dt).
             ct, st = cos(w * dt), sin(w * dt)
@@ -238,10 +244,13 @@ class PhysicsBackend:
     def contact_terms(self) -> list[ContactTerms]:
         """The contacts the friction sums over at the body's current pose."""
         body = self._body
-        return self._terms(body, body.rotation_vector)
+        terms = self._terms(body, body.rotation_vector)
+        return list(self._flat) if terms is None else terms
 
-    def _terms(self, body: pymunk.Body, rotation: tuple[float, float]) -> list[ContactTerms]:
-        """The contacts at this pose: terrain under each sample, pivots on bumps."""
+    def _terms(
+        self, body: pymunk.Body, rotation: tuple[float, float]
+    ) -> list[ContactTerms] | None:
+        """The contacts at this pose (``None``: the flat ground's, see :func:`pose_terms`)."""
         return pose_terms(self._spec, self._layout, self._terrain, self._coefficients,
                           [self._bumps[i] for i in self._on_bumps], body.position, rotation)
 
