@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 import pymunk
+from pymunk._chipmunk import lib as _chipmunk
 
 from sandbox.backends import RobotState
 from sandbox.backends.physics.bumps import bumps_under_tracks, track_pivots
@@ -48,14 +49,13 @@ from sandbox.backends.physics.space import (
     add_walls,
     new_space,
     non_robot_shape,
-    robot_state,
     rock_poses,
 )
 from sandbox.sim.drive import lag_factor
 from sandbox.world.level import Bump, Level, Rock
 from sandbox.world.robot import RobotSpec
 from sandbox.world.terrain import TerrainMap
-from sandbox.world.types import Pose, WheelSpeeds
+from sandbox.world.types import Pose, Twist, WheelSpeeds
 
 
 def pose_terms(
@@ -164,6 +164,12 @@ class PhysicsBackend:
         mass, inertia = spec.mass_kg, spec.moment_of_inertia
         eps2 = spec.slip_epsilon_mps * spec.slip_epsilon_mps
         body, step = self._body, self._space.step
+        # Chipmunk's own accessors, which ``pymunk.Body``'s properties wrap: the same
+        # numbers without a Vec2d and an attribute hook per call.
+        handle = body._body
+        get_velocity, get_rotation = _chipmunk.cpBodyGetVelocity, _chipmunk.cpBodyGetRotation
+        get_angular_velocity = _chipmunk.cpBodyGetAngularVelocity
+        set_force, set_torque = _chipmunk.cpBodySetForce, _chipmunk.cpBodySetTorque
         on_bumps, touching = self._on_bumps, self._touching
         terrain = not self._terrain.empty
         flat = self._flat_tracks
@@ -177,9 +183,9 @@ class PhysicsBackend:
         for _ in range(steps):
             wl += lag * (cmd_l - wl)
             wr += lag * (cmd_r - wr)
-            vwx, vwy = body.velocity
-            w = body.angular_velocity
-            co, si = body.rotation_vector
+            vel, rot = get_velocity(handle), get_rotation(handle)
+            vwx, vwy, co, si = vel.x, vel.y, rot.x, rot.y
+            w = get_angular_velocity(handle)
             # Body-frame velocity of the centre of mass.
             vx = co * vwx + si * vwy
             vy = co * vwy - si * vwx
@@ -205,8 +211,8 @@ class PhysicsBackend:
                 sums = sums_of(ex, ey, ew, vl, vr, eps2, terms, sqrt, 0.0)
                 fx, fy, tq = implicit_wrench(sums, mass, inertia, dt, qx - ex, qy - ey, w - ew)
             co, si = co * ct - si * st, si * ct + co * st
-            body.force = (co * fx - si * fy, si * fx + co * fy)
-            body.torque = tq
+            set_force(handle, (co * fx - si * fy, si * fx + co * fy))
+            set_torque(handle, tq)
             step(dt)
             if touching:
                 contact_steps += 1
@@ -217,9 +223,25 @@ class PhysicsBackend:
         self._last_wrench = (fx, fy, tq)
 
     def state(self) -> RobotState:
-        """Return the current true state; the twist is that of the geometric centre."""
-        return robot_state(self._body, self._spec, self._steps * self.dt,
-                           WheelSpeeds(self._wl, self._wr))
+        """Return the current true state; the twist is that of the geometric centre.
+
+        The numbers of ``space.robot_state``, read through chipmunk's accessors.
+        """
+        handle, spec = self._body._body, self._spec
+        pos, vel = _chipmunk.cpBodyGetPosition(handle), _chipmunk.cpBodyGetVelocity(handle)
+        rot = _chipmunk.cpBodyGetRotation(handle)
+        vwx, vwy, co, si = vel.x, vel.y, rot.x, rot.y
+        w = _chipmunk.cpBodyGetAngularVelocity(handle)
+        return RobotState(
+            self._steps * self.dt,
+            Pose(pos.x, pos.y, _chipmunk.cpBodyGetAngle(handle)),
+            Twist(
+                co * vwx + si * vwy + w * spec.com_offset_y_m,
+                co * vwy - si * vwx - w * spec.com_offset_x_m,
+                w,
+            ),
+            WheelSpeeds(self._wl, self._wr),
+        )
 
     def rock_poses(self) -> list[Pose]:
         """Return the rocks' current poses, in the order of the level's stone list."""
