@@ -81,7 +81,43 @@ class RobotSpec(BaseModel):
     wheel_time_constant_s: float = Field(
         0.08,
         ge=0,
-        description="Time constant of the first-order wheel speed loop [s]. Assumption.",
+        description=(
+            "Time constant of the first-order lag from the wheel speed command to the speed "
+            "loop's reference [s]. Assumption."
+        ),
+    )
+    battery_voltage_v: float = Field(
+        7.2, gt=0, description="Battery voltage V_b that saturates the motor voltage [V] "
+        "(the RP6's six NiMH cells). Assumption."
+    )
+    motor_resistance_ohm: float = Field(
+        5.0, gt=0, description="Armature resistance R_a of each track motor [ohm]. Assumption."
+    )
+    motor_torque_constant_nm_per_a: float = Field(
+        0.005, gt=0, description="Motor torque constant k_t [N m/A]. Assumption."
+    )
+    motor_back_emf_v_s_per_rad: float = Field(
+        0.005, gt=0, description="Motor back-EMF constant k_e [V s/rad] (motor side). "
+        "Assumption: k_e = k_t in SI units."
+    )
+    gear_ratio: float = Field(
+        120.0, gt=0, description="Gearbox ratio G, motor turns per wheel turn [-]. Assumption: "
+        "no-load wheel speed V_b / (k_e G) = 12 rad/s (0.30 m/s)."
+    )
+    gear_efficiency: float = Field(
+        0.6, gt=0, le=1, description="Gearbox and chain efficiency eta [-]. Assumption."
+    )
+    wheel_inertia_kgm2: float = Field(
+        3e-4, gt=0, description="Inertia J of a track's drive seen at the sprocket: rotor "
+        "times G^2, wheels, belt [kg m^2]. Assumption (rotor about 2e-8 kg m^2)."
+    )
+    speed_loop_kp_v_s_per_rad: float = Field(
+        10.0, ge=0, description="Proportional gain k_p of each track's speed loop "
+        "[V s/rad]. Assumption."
+    )
+    speed_loop_ki_v_per_rad: float = Field(
+        1000.0, ge=0, description="Integral gain k_i of each track's speed loop [V/rad]. "
+        "Assumption."
     )
 
     @model_validator(mode="after")

@@ -1,8 +1,9 @@
 """The ``physics`` backend: a pymunk rigid body pushed by the friction of its tracks.
 
-Every physics step: the wheel loop moves the belts towards the command, every contact's
-friction is summed at the body's velocity (``friction.step_sums``), the linearly implicit
-step turns it into one force and one torque (``friction.implicit_wrench``), and pymunk
+Every physics step: every contact's friction is summed at the body's velocity and belt
+speeds (``friction.step_sums``), each track's motor and speed loop adds its belt's row
+(``motors``), the linearly implicit step of body and belts turns it into one force and
+one torque (``friction.implicit_wrench`` on ``motors.couple``'s sums), and pymunk
 integrates them together with the walls and rocks (``docs/physics.md``).
 
 Nothing sets the robot's velocity: the sway, the ICR positions and the effective gauge
@@ -30,6 +31,17 @@ from sandbox.backends.physics.friction import (
     implicit_wrench,
     step_sums,
 )
+from sandbox.backends.physics.motors import (
+    TrackDrive,
+    belt_row,
+    belt_speed,
+    couple,
+    drive_begin,
+    drive_end,
+    motor_constants,
+    track_levers,
+    voltage_mode,
+)
 from sandbox.backends.physics.space import (
     COLLISION_BUMP,
     COLLISION_ROBOT,
@@ -44,7 +56,6 @@ from sandbox.backends.physics.space import (
     robot_state,
     rock_poses,
 )
-from sandbox.sim.drive import lag_factor
 from sandbox.world.level import Bump, Level, Rock
 from sandbox.world.robot import RobotSpec
 from sandbox.world.terrain import TerrainMap
@@ -94,7 +105,8 @@ class PhysicsBackend:
         spec = level.robot
         self._spec = spec
         self.dt = 1.0 / level.timing.physics_hz
-        self._lag = lag_factor(self.dt, spec.wheel_time_constant_s)
+        self._motor = motor_constants(spec, self.dt)
+        self._levers = track_levers(spec)
         self._wheel_max = spec.max_wheel_speed_radps
         self._layout = Layout(spec)
         self._coefficients = robot_coefficients(spec, len(self._layout.loads))
@@ -125,6 +137,8 @@ class PhysicsBackend:
         """
         self._build_space(pose)
         self._wl = self._wr = 0.0
+        self._drive_l = self._drive_r = TrackDrive(0.0, 0.0, 0.0)
+        self._modes = (0.0, 0.0)
         self._steps = 0
         self._contact_steps = 0
         self._last_wrench = (0.0, 0.0, 0.0)
@@ -132,9 +146,9 @@ class PhysicsBackend:
     def advance(self, command: WheelSpeeds, steps: int) -> None:
         """Hold ``command`` [rad/s] for ``steps`` physics steps.
 
-        Per step: the wheel loop W += a (W_cmd - W) (``sandbox.sim.drive.lag_factor``), the
-        friction of every contact at the body's velocity, the implicit step's force and
-        torque, ``space.step``.
+        Per step: the speed loops' voltages (``motors.drive_begin``), the friction of every
+        contact, the implicit step of body and belts with its relinearisations, the motors'
+        new state (``motors.drive_end``), the step's force and torque, ``space.step``.
         """
         if steps <= 0:
             return
@@ -146,21 +160,24 @@ class PhysicsBackend:
         cmd_r = min(wmax, max(-wmax, cmd_r))
 
         spec = self._spec
-        lag, dt = self._lag, self.dt
+        motor, dt = self._motor, self.dt
         radius = spec.wheel_radius_m
+        lever_l, lever_r = self._levers
         mass, inertia = spec.mass_kg, spec.moment_of_inertia
         eps2 = spec.slip_epsilon_mps * spec.slip_epsilon_mps
         body, step = self._body, self._space.step
         on_bumps, touching = self._on_bumps, self._touching
         terrain = not self._terrain.empty
         sqrt, cos, sin = math.sqrt, math.cos, math.sin
-        wl, wr = self._wl, self._wr
+        drive_l, drive_r = self._drive_l, self._drive_r
+        mode_l, mode_r = self._modes
         contact_steps = self._contact_steps
         fx = fy = tq = 0.0
 
         for _ in range(steps):
-            wl += lag * (cmd_l - wl)
-            wr += lag * (cmd_r - wr)
+            w0l, w0r = drive_l.speed, drive_r.speed
+            ref_l, volts_l = drive_begin(drive_l, cmd_l, motor, dt)
+            ref_r, volts_r = drive_begin(drive_r, cmd_r, motor, dt)
             vwx, vwy = body.velocity
             w = body.angular_velocity
             co, si = body.rotation_vector
@@ -168,16 +185,32 @@ class PhysicsBackend:
             vx = co * vwx + si * vwy
             vy = co * vwy - si * vwx
             terms = self._terms(body, (co, si)) if on_bumps or terrain else self._flat
-            sums = step_sums(vx, vy, w, radius * wl, radius * wr, eps2, terms, sqrt, 0.0)
             # The step is taken in the frame the body has at its end (turned by r dt).
             ct, st = cos(w * dt), sin(w * dt)
             qx, qy = ct * vx + st * vy, ct * vy - st * vx
-            fx, fy, tq = implicit_wrench(sums, mass, inertia, dt, qx - vx, qy - vy)
-            for _ in range(RELINEARISATIONS):
-                # Relinearise at the step's end velocity (the frame's own reading).
+            # Solve at the start, then relinearise at the previous solution's end
+            # (velocity and belt speeds): the body and both belts in one implicit step.
+            px, py, pw, wl, wr = vx, vy, w, w0l, w0r
+            for _it in range(RELINEARISATIONS + 1):
+                sums = step_sums(px, py, pw, radius * wl, radius * wr, eps2, terms, sqrt, 0.0)
+                row_l = belt_row(w0l, wl, volts_l, mode_l, sums.belt_left, sums.cond_left,
+                                 motor, dt)
+                row_r = belt_row(w0r, wr, volts_r, mode_r, sums.belt_right, sums.cond_right,
+                                 motor, dt)
+                coupled = couple(sums, (*row_l, *row_r), (w0l - wl, w0r - wr), self._levers,
+                                 radius, dt)
+                fx, fy, tq = implicit_wrench(coupled, mass, inertia, dt, qx - px, qy - py,
+                                             w - pw)
                 ex, ey, ew = qx + dt * fx / mass, qy + dt * fy / mass, w + dt * tq / inertia
-                sums = step_sums(ex, ey, ew, radius * wl, radius * wr, eps2, terms, sqrt, 0.0)
-                fx, fy, tq = implicit_wrench(sums, mass, inertia, dt, qx - ex, qy - ey, w - ew)
+                moved = (ex - px, ew - pw)
+                wl = belt_speed(w0l, row_l, sums.cond_left, lever_l, moved, radius, dt)
+                wr = belt_speed(w0r, row_r, sums.cond_right, lever_r, moved, radius, dt)
+                used_l, used_r = mode_l, mode_r
+                mode_l = voltage_mode(w0l, wl, volts_l, motor, dt)
+                mode_r = voltage_mode(w0r, wr, volts_r, motor, dt)
+                px, py, pw = ex, ey, ew
+            drive_l, _ = drive_end(drive_l, ref_l, wl, volts_l, used_l, motor, dt, min, max)
+            drive_r, _ = drive_end(drive_r, ref_r, wr, volts_r, used_r, motor, dt, min, max)
             co, si = co * ct - si * st, si * ct + co * st
             body.force = (co * fx - si * fy, si * fx + co * fy)
             body.torque = tq
@@ -185,7 +218,9 @@ class PhysicsBackend:
             if touching:
                 contact_steps += 1
 
-        self._wl, self._wr = wl, wr
+        self._drive_l, self._drive_r = drive_l, drive_r
+        self._modes = (mode_l, mode_r)
+        self._wl, self._wr = drive_l.speed, drive_r.speed
         self._steps += steps
         self._contact_steps = contact_steps
         self._last_wrench = (fx, fy, tq)

@@ -134,6 +134,10 @@ class StepSums(NamedTuple):
         krr: K_22 = sum C_x b^2 + C_y a^2 [N m s].
         belt_left: longitudinal friction the ground puts on the left belt [N].
         belt_right: the same for the right belt [N].
+        cond_left: d(belt_left)/d(slip) = sum C_x of the left belt's contacts, without
+            rolling resistance [N s/m] (the motors' linearised load,
+            ``sandbox.backends.physics.motors``).
+        cond_right: the same for the right belt [N s/m].
     """
 
     fx: Num
@@ -146,6 +150,8 @@ class StepSums(NamedTuple):
     krr: Num
     belt_left: Num
     belt_right: Num
+    cond_left: Num
+    cond_right: Num
 
 
 def step_sums(
@@ -175,7 +181,7 @@ def step_sums(
     Returns:
         The sums (:class:`StepSums`).
     """
-    fx = fy = tq = kxx = kyy = kxr = kyr = krr = bl = br = zero
+    fx = fy = tq = kxx = kyy = kxr = kyr = krr = bl = br = gl = gr = zero
     for a, b, side, nmx, nmy, nfr, px, py in contacts:
         ux = vx - w * b
         uy = vy + w * a
@@ -190,6 +196,12 @@ def step_sums(
         fx = fx + fkx
         fy = fy + fky
         tq = tq + (a * fky - b * fkx)
+        if side == 0:
+            bl = bl + belt
+            gl = gl + cx
+        else:
+            br = br + belt
+            gr = gr + cx
         cx = cx + cr
         kxx = kxx + cx
         kyy = kyy + cy
@@ -198,11 +210,7 @@ def step_sums(
         kxr = kxr + cxb
         kyr = kyr + cya
         krr = krr + (cxb * b + cya * a)
-        if side == 0:
-            bl = bl + belt
-        else:
-            br = br + belt
-    return StepSums(fx, fy, tq, kxx, kyy, kxr, kyr, krr, bl, br)
+    return StepSums(fx, fy, tq, kxx, kyy, kxr, kyr, krr, bl, br, gl, gr)
 
 
 def implicit_wrench(
