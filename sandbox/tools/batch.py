@@ -56,7 +56,18 @@ from sandbox.backends.physics import (
     rock_poses,
     step_sums,
 )
-from sandbox.sim.drive import lag_factor
+from sandbox.backends.physics.motors import (
+    MotorConstants,
+    TrackDrive,
+    belt_row,
+    belt_speed,
+    couple,
+    drive_begin,
+    drive_end,
+    motor_constants,
+    track_levers,
+    voltage_mode,
+)
 from sandbox.world.errors import LevelError
 from sandbox.world.level import Bump, Level, Rock
 from sandbox.world.terrain import TerrainMap
@@ -82,7 +93,9 @@ class _Params:
 
     eps2: FloatArray
     radius: FloatArray
-    lag: FloatArray
+    motor: MotorConstants
+    lever_l: FloatArray
+    lever_r: FloatArray
     wmax: FloatArray
     mass: FloatArray
     inertia: FloatArray
@@ -146,7 +159,10 @@ class BatchPhysics:
         self._p = _Params(
             eps2=eps * eps,
             radius=col([s.wheel_radius_m for s in specs]),
-            lag=col([lag_factor(self.dt, s.wheel_time_constant_s) for s in specs]),
+            motor=MotorConstants(*(col(list(v)) for v in zip(
+                *(motor_constants(s, self.dt) for s in specs), strict=True))),
+            lever_l=col([track_levers(s)[0] for s in specs]),
+            lever_r=col([track_levers(s)[1] for s in specs]),
             wmax=col([s.max_wheel_speed_radps for s in specs]),
             mass=col([s.mass_kg for s in specs]),
             inertia=col([s.moment_of_inertia for s in specs]),
@@ -187,6 +203,9 @@ class BatchPhysics:
         self._build_space(poses)
         self._wl = np.zeros(self.n)
         self._wr = np.zeros(self.n)
+        zero = np.zeros(self.n)
+        self._drive_l = self._drive_r = TrackDrive(zero, zero, zero)
+        self._modes = (zero, zero)
         self._steps = 0
         self._contact_steps = np.zeros(self.n, dtype=np.int64)
         self._refresh()
@@ -234,7 +253,11 @@ class BatchPhysics:
         cmd_r = np.minimum(p.wmax, np.maximum(-p.wmax, cmd_r))
 
         n, dt = self.n, self.dt
-        lag, radius, mass, inertia = p.lag, p.radius, p.mass, p.inertia
+        motor, radius, mass, inertia = p.motor, p.radius, p.mass, p.inertia
+        levers = (p.lever_l, p.lever_r)
+        drive_l, drive_r = self._drive_l, self._drive_r
+        mode_l, mode_r = self._modes
+        minimum, maximum = np.minimum, np.maximum
         space, step = self._space, self._space.step
         read = self._read
         out, out_buf = self._out, self._out_buf
@@ -243,12 +266,12 @@ class BatchPhysics:
         layouts, coefficients = self._layouts, self._coefficients
         terrains = self._terrains
         terrain = {i for i, t in enumerate(terrains) if not t.empty}
-        wl, wr = self._wl, self._wr
         contact_steps = self._contact_steps
 
         for _ in range(steps):
-            wl = wl + lag * (cmd_l - wl)
-            wr = wr + lag * (cmd_r - wr)
+            w0l, w0r = drive_l.speed, drive_r.speed
+            ref_l, volts_l = drive_begin(drive_l, cmd_l, motor, dt)
+            ref_r, volts_r = drive_begin(drive_r, cmd_r, motor, dt)
             read.clear()
             pmb.get_space_bodies(space, _READ, read)
             snap = np.frombuffer(read.float_buf(), dtype=np.float64).reshape(-1, 6)[:n]
@@ -256,7 +279,6 @@ class BatchPhysics:
             co, si = _cos(angle), _sin(angle)
             vx = co * vwx + si * vwy
             vy = co * vwy - si * vwx
-            vl, vr = radius * wl, radius * wr
             own = sorted(set(on_bumps) | terrain) if on_bumps else sorted(terrain)
             # A robot whose footprint overlaps a bump (pymunk's sensor test, as in the
             # physics backend) or whose level has terrain patches takes its own
@@ -267,15 +289,34 @@ class BatchPhysics:
                            bodies[i].position, bodies[i].rotation_vector)
                 for i in own
             ]
-            sums = self._sums(vx, vy, w, vl, vr, own, own_terms)
             wdt = w * dt
             ct, st = _cos(wdt), _sin(wdt)
             qx, qy = ct * vx + st * vy, ct * vy - st * vx
-            fx, fy, tq = implicit_wrench(sums, mass, inertia, dt, qx - vx, qy - vy)
-            for _it in range(RELINEARISATIONS):
+            # As in the physics backend: body and belts in one implicit step, solved at
+            # the start and relinearised at the previous solution's end.
+            px, py, pw, wl, wr = vx, vy, w, w0l, w0r
+            for _it in range(RELINEARISATIONS + 1):
+                sums = self._sums(px, py, pw, radius * wl, radius * wr, own, own_terms)
+                row_l = belt_row(w0l, wl, volts_l, mode_l, sums.belt_left, sums.cond_left,
+                                 motor, dt)
+                row_r = belt_row(w0r, wr, volts_r, mode_r, sums.belt_right, sums.cond_right,
+                                 motor, dt)
+                coupled = couple(sums, (*row_l, *row_r), (w0l - wl, w0r - wr), levers,
+                                 radius, dt)
+                fx, fy, tq = implicit_wrench(coupled, mass, inertia, dt, qx - px, qy - py,
+                                             w - pw)
                 ex, ey, ew = qx + dt * fx / mass, qy + dt * fy / mass, w + dt * tq / inertia
-                sums = self._sums(ex, ey, ew, vl, vr, own, own_terms)
-                fx, fy, tq = implicit_wrench(sums, mass, inertia, dt, qx - ex, qy - ey, w - ew)
+                moved = (ex - px, ew - pw)
+                wl = belt_speed(w0l, row_l, sums.cond_left, p.lever_l, moved, radius, dt)
+                wr = belt_speed(w0r, row_r, sums.cond_right, p.lever_r, moved, radius, dt)
+                used_l, used_r = mode_l, mode_r
+                mode_l = voltage_mode(w0l, wl, volts_l, motor, dt)
+                mode_r = voltage_mode(w0r, wr, volts_r, motor, dt)
+                px, py, pw = ex, ey, ew
+            drive_l, _ = drive_end(drive_l, ref_l, wl, volts_l, used_l, motor, dt, minimum,
+                                   maximum)
+            drive_r, _ = drive_end(drive_r, ref_r, wr, volts_r, used_r, motor, dt, minimum,
+                                   maximum)
             co, si = co * ct - si * st, si * ct + co * st
             out[:n, 0] = co * fx - si * fy
             out[:n, 1] = si * fx + co * fy
@@ -284,7 +325,9 @@ class BatchPhysics:
             step(dt)
             contact_steps += touching > 0
 
-        self._wl, self._wr = wl, wr
+        self._drive_l, self._drive_r = drive_l, drive_r
+        self._modes = (mode_l, mode_r)
+        self._wl, self._wr = drive_l.speed, drive_r.speed
         self._steps += steps
         self._refresh()
 
