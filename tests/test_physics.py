@@ -20,6 +20,7 @@ from sandbox.backends.physics import (
     contact_friction,
     rolling_resistance,
 )
+from sandbox.backends.physics.motors import no_load_speed_radps
 from sandbox.sim.drive import lag_factor
 from sandbox.world.level import Level, validate_level
 from sandbox.world.robot import GRAVITY, RobotSpec
@@ -128,7 +129,9 @@ def test_any_friction_and_step_is_accepted_and_stays_bounded(
     robot: dict[str, Any], hz: float
 ) -> None:
     # The implicit step has no stability limit: settings the explicit step refused run,
-    # and a hard reversal of the belts never drives the body faster than the belts.
+    # and a hard reversal of the belts never drives the body faster than the belts. The
+    # speed loop may overshoot a jump of the command, but a belt never runs faster than
+    # the motor's no-load speed (its back-EMF would exceed the battery).
     level = validate_level(
         {
             "name": "test",
@@ -139,15 +142,18 @@ def test_any_friction_and_step_is_accepted_and_stays_bounded(
         }
     )
     backend = make(level)
-    top = level.robot.max_track_speed_mps
-    fastest = 0.0
+    radius = level.robot.wheel_radius_m
+    fastest = belts = 0.0
     for command in ((10.0, 10.0), (-10.0, -10.0), (10.0, -10.0), (-10.0, 10.0)):
         for _ in range(int(hz)):  # one second each
             backend.advance(WheelSpeeds(*command), 1)
-            twist = backend.state().twist
+            state = backend.state()
+            twist = state.twist
             assert all(math.isfinite(v) for v in twist)
             fastest = max(fastest, math.hypot(twist.u, twist.v))
-    assert fastest <= top * (1.0 + 1e-9)
+            belts = max(belts, radius * max(abs(state.wheels.left), abs(state.wheels.right)))
+    assert fastest <= belts * (1.0 + 1e-9)
+    assert belts <= radius * no_load_speed_radps(level.robot) * (1.0 + 1e-9)
 
 
 def test_a_sliding_contact_never_reverses_its_slip() -> None:

@@ -313,17 +313,41 @@ class BatchPhysics:
                 mode_l = voltage_mode(w0l, wl, volts_l, motor, dt)
                 mode_r = voltage_mode(w0r, wr, volts_r, motor, dt)
                 px, py, pw = ex, ey, ew
-            drive_l, _ = drive_end(drive_l, ref_l, wl, volts_l, used_l, motor, dt, minimum,
-                                   maximum)
-            drive_r, _ = drive_end(drive_r, ref_r, wr, volts_r, used_r, motor, dt, minimum,
-                                   maximum)
             co, si = co * ct - si * st, si * ct + co * st
             out[:n, 0] = co * fx - si * fy
             out[:n, 1] = si * fx + co * fy
             out[:n, 2] = tq
             pmb.set_space_bodies(space, _WRITE, out_buf)
             step(dt)
-            contact_steps += touching > 0
+            hit = touching > 0
+            if np.any(hit):
+                # As in the physics backend: the belts of a robot at a wall or a rock take
+                # their step again against its actual velocity.
+                read.clear()
+                pmb.get_space_bodies(space, _READ, read)
+                snap = np.frombuffer(read.float_buf(), dtype=np.float64).reshape(-1, 6)[:n]
+                angle, vwx, vwy = snap[:, 0], snap[:, 3], snap[:, 4]
+                co, si = _cos(angle), _sin(angle)
+                sums = self._sums(co * vwx + si * vwy, co * vwy - si * vwx, snap[:, 5].copy(),
+                                  radius * w0l, radius * w0r, own, own_terms)
+                row_l = belt_row(w0l, w0l, volts_l, mode_l, sums.belt_left, sums.cond_left,
+                                 motor, dt)
+                row_r = belt_row(w0r, w0r, volts_r, mode_r, sums.belt_right,
+                                 sums.cond_right, motor, dt)
+                held = (0.0, 0.0)
+                wl = np.where(hit, belt_speed(w0l, row_l, sums.cond_left, p.lever_l, held,
+                                              radius, dt), wl)
+                wr = np.where(hit, belt_speed(w0r, row_r, sums.cond_right, p.lever_r, held,
+                                              radius, dt), wr)
+                used_l = np.where(hit, mode_l, used_l)
+                used_r = np.where(hit, mode_r, used_r)
+                mode_l = np.where(hit, voltage_mode(w0l, wl, volts_l, motor, dt), mode_l)
+                mode_r = np.where(hit, voltage_mode(w0r, wr, volts_r, motor, dt), mode_r)
+            drive_l, _ = drive_end(drive_l, ref_l, wl, volts_l, used_l, motor, dt, minimum,
+                                   maximum)
+            drive_r, _ = drive_end(drive_r, ref_r, wr, volts_r, used_r, motor, dt, minimum,
+                                   maximum)
+            contact_steps += hit
 
         self._drive_l, self._drive_r = drive_l, drive_r
         self._modes = (mode_l, mode_r)

@@ -209,12 +209,29 @@ class PhysicsBackend:
                 mode_l = voltage_mode(w0l, wl, volts_l, motor, dt)
                 mode_r = voltage_mode(w0r, wr, volts_r, motor, dt)
                 px, py, pw = ex, ey, ew
-            drive_l, _ = drive_end(drive_l, ref_l, wl, volts_l, used_l, motor, dt, min, max)
-            drive_r, _ = drive_end(drive_r, ref_r, wr, volts_r, used_r, motor, dt, min, max)
             co, si = co * ct - si * st, si * ct + co * st
             body.force = (co * fx - si * fy, si * fx + co * fy)
             body.torque = tq
             step(dt)
+            if touching:
+                # A wall or a rock stopped part of what the friction step moved: the belts
+                # take their step again against the body's actual velocity (held there).
+                vwx, vwy = body.velocity
+                co, si = body.rotation_vector
+                sums = step_sums(co * vwx + si * vwy, co * vwy - si * vwx,
+                                 body.angular_velocity, radius * w0l, radius * w0r, eps2,
+                                 terms, sqrt, 0.0)
+                used_l, used_r = mode_l, mode_r
+                row_l = belt_row(w0l, w0l, volts_l, used_l, sums.belt_left, sums.cond_left,
+                                 motor, dt)
+                row_r = belt_row(w0r, w0r, volts_r, used_r, sums.belt_right,
+                                 sums.cond_right, motor, dt)
+                wl = belt_speed(w0l, row_l, sums.cond_left, lever_l, (0.0, 0.0), radius, dt)
+                wr = belt_speed(w0r, row_r, sums.cond_right, lever_r, (0.0, 0.0), radius, dt)
+                mode_l = voltage_mode(w0l, wl, volts_l, motor, dt)
+                mode_r = voltage_mode(w0r, wr, volts_r, motor, dt)
+            drive_l, _ = drive_end(drive_l, ref_l, wl, volts_l, used_l, motor, dt, min, max)
+            drive_r, _ = drive_end(drive_r, ref_r, wr, volts_r, used_r, motor, dt, min, max)
             if touching:
                 contact_steps += 1
 
