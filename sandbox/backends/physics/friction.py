@@ -144,6 +144,10 @@ class StepSums(NamedTuple):
         krr: K_22 = sum C_x b^2 + C_y a^2 [N m s].
         belt_left: longitudinal friction the ground puts on the left belt [N].
         belt_right: the same for the right belt [N].
+        cond_left: d(belt_left)/d(slip) = sum C_x of the left belt's contacts, without
+            rolling resistance [N s/m] (the motors' linearised load,
+            ``sandbox.backends.physics.motors``).
+        cond_right: the same for the right belt [N s/m].
     """
 
     fx: Num
@@ -156,6 +160,8 @@ class StepSums(NamedTuple):
     krr: Num
     belt_left: Num
     belt_right: Num
+    cond_left: Num
+    cond_right: Num
 
 
 def step_sums(
@@ -185,7 +191,7 @@ def step_sums(
     Returns:
         The sums (:class:`StepSums`).
     """
-    fx = fy = tq = kxx = kyy = kxr = kyr = krr = bl = br = zero
+    fx = fy = tq = kxx = kyy = kxr = kyr = krr = bl = br = gl = gr = zero
     for a, b, side, nmx, nmy, nfr, px, py in contacts:
         ux = vx - w * b
         uy = vy + w * a
@@ -200,6 +206,12 @@ def step_sums(
         fx = fx + fkx
         fy = fy + fky
         tq = tq + (a * fky - b * fkx)
+        if side == 0:
+            bl = bl + belt
+            gl = gl + cx
+        else:
+            br = br + belt
+            gr = gr + cx
         cx = cx + cr
         kxx = kxx + cx
         kyy = kyy + cy
@@ -208,11 +220,7 @@ def step_sums(
         kxr = kxr + cxb
         kyr = kyr + cya
         krr = krr + (cxb * b + cya * a)
-        if side == 0:
-            bl = bl + belt
-        else:
-            br = br + belt
-    return StepSums(fx, fy, tq, kxx, kyy, kxr, kyr, krr, bl, br)
+    return StepSums(fx, fy, tq, kxx, kyy, kxr, kyr, krr, bl, br, gl, gr)
 
 
 class FlatTrack(NamedTuple):
@@ -295,7 +303,7 @@ def flat_sums(
         The sums (:class:`StepSums`), equal to :func:`step_sums` up to rounding.
     """
     fx = fy = tq = kxx = kyy = kxr = kyr = krr = zero
-    bl = br = zero
+    bl = br = gl = gr = zero
     for side, b, n_roll, samples in tracks:
         ux = vx - w * b
         sx = ux - (v_left if side == 0 else v_right)
@@ -322,10 +330,10 @@ def flat_sums(
         kyr = kyr + ya_sum
         krr = krr + (cxb * b + yaa_sum)
         if side == 0:
-            bl = belt
+            bl, gl = belt, x_sum
         else:
-            br = belt
-    return StepSums(fx, fy, tq, kxx, kyy, kxr, kyr, krr, bl, br)
+            br, gr = belt, x_sum
+    return StepSums(fx, fy, tq, kxx, kyy, kxr, kyr, krr, bl, br, gl, gr)
 
 
 def relinearisation_gap(ex: Num, ey: Num, ew: Num, px: Num, py: Num, pw: Num) -> Num:
