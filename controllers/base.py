@@ -22,6 +22,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 
 from sandbox.world.errors import ParameterError
 from sandbox.world.robot import RobotSpec
+from sandbox.world.strict import raw_problem
 from sandbox.world.types import Command, Observation
 
 
@@ -58,6 +59,9 @@ def build_controller(name: str, cls: type[Any], params: Mapping[str, Any]) -> Co
             )
         controller: Controller = cls()
     else:
+        found = raw_problem(model, params)
+        if found is not None:
+            raise ParameterError(f"controller {name!r}: parameter {found[0]!r}: {found[1]}")
         try:
             controller = cls(model.model_validate(dict(params)))
         except ValidationError as exc:
@@ -70,6 +74,18 @@ def build_controller(name: str, cls: type[Any], params: Mapping[str, Any]) -> Co
                 problem = f"{first['msg']} (got {first.get('input')!r})"
             raise ParameterError(f"controller {name!r}: parameter {key!r}: {problem}") from None
     return controller
+
+
+def resolved_params(cls: type[Any], params: Mapping[str, Any]) -> dict[str, Any]:
+    """Every parameter of controller class ``cls`` built from ``params`` (defaults filled).
+
+    Taken from the class's ``Params`` model, so the summary records them wherever the
+    controller keeps them; a class without ``Params`` has none (``{}``).
+    """
+    model: type[BaseModel] | None = getattr(cls, "Params", None)
+    if model is None:
+        return {}
+    return model.model_validate(dict(params)).model_dump(mode="json")
 
 
 def controller_params(controller: object) -> dict[str, Any]:

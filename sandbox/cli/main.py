@@ -1,8 +1,9 @@
 """The ``skidsteer`` command line (also ``python -m sandbox``).
 
-Exit codes: 0 the level's pass criteria hold, 1 they do not, 2 bad input (a one-line
-message, no traceback), 3 the run stopped early on an error (its log and summary are
-still written).
+Exit codes, one meaning each: 0 the level's pass criteria hold (or a session ended as
+the user asked), 1 they do not, 2 bad input (a one-line message, no traceback), 3 the
+run stopped early on an error (its log and summary are still written), 130 interrupted
+by SIGINT (Ctrl-C) or SIGTERM (what finished is kept).
 """
 
 from __future__ import annotations
@@ -15,7 +16,16 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from sandbox.cli.options import add_run_options, parse_params, print_summary
+from sandbox.cli.options import (
+    Parser,
+    add_run_options,
+    int_at_least,
+    parse_params,
+    print_summary,
+    seed_type,
+)
+from sandbox.cli.signals import EXIT_INTERRUPTED, sigterm_as_interrupt
+from sandbox.outputs.paths import check_out_dir, check_out_file, safe_name
 from sandbox.world.errors import SandboxError
 from sandbox.world.shipped import resolve_level, shipped_levels
 
@@ -28,24 +38,41 @@ def cmd_run(args: argparse.Namespace) -> int:
     from sandbox.sim.runner import run_level
     from sandbox.world.level import load_level
 
-    path = resolve_level(args.level)
-    level = load_level(path, args.set or [])
-    controller = args.controller or level.controller.name
+    if args.from_summary:
+        from sandbox.cli.rerun import rerun_from
+
+        rerun = rerun_from(args)
+        level, level_file, controller = rerun.level, rerun.level_file, rerun.controller
+        params, backend, seed = rerun.params, rerun.backend, rerun.seed
+        duration, overrides = rerun.duration_s, rerun.overrides
+    else:
+        if not args.level:
+            raise SandboxError("run: give a LEVEL (a file or a shipped level's name) or --from")
+        path = resolve_level(args.level)
+        overrides = list(args.set or [])
+        level = load_level(path, overrides)
+        level_file, controller = str(path), args.controller or level.controller.name
+        params, backend = parse_params(args.param or []), args.backend
+        seed, duration = args.seed, args.duration
     label = controller_label(controller)
-    out = Path(args.out) if args.out else Path("runs") / f"{level.name}-{label}-{args.backend}"
+    out = check_out_dir(Path(args.out) if args.out else Path("runs") / safe_name(
+        f"{level.name}-{label}-{backend}" + ("-rerun" if args.from_summary else "")))
     result = run_level(
         level,
         controller=controller,
-        params=parse_params(args.param or []),
-        backend=args.backend,
-        seed=args.seed,
-        duration_s=args.duration,
+        params=params,
+        backend=backend,
+        seed=seed,
+        duration_s=duration,
         out_dir=out,
         plots=not args.no_plots,
         progress=not args.quiet,
-        level_file=str(path),
+        level_file=level_file,
         video=Path(args.video) if args.video else None,
+        overrides=overrides,
     )
+    for warning in result.summary.get("warnings", []):
+        print(f"skidsteer: warning: {level_file}: trajectory: {warning}", file=sys.stderr)
     if not args.quiet:
         print_summary(result.summary, out)
         if args.video:
@@ -127,26 +154,41 @@ def cmd_compare(args: argparse.Namespace) -> int:
     import shlex
 
     from controllers.plugins import resolve_controller
-    from sandbox.outputs.compare import compare, write_comparison
+    from sandbox.outputs.compare import CompareInterrupted, compare, write_comparison
     from sandbox.world.level import load_level
 
     paths = [resolve_level(a) for a in args.levels] if args.levels else shipped_levels()
     levels = [(load_level(p, args.set or []), str(p)) for p in paths]
     names = [n.strip() for n in args.controllers.split(",") if n.strip()]
+    if not names:
+        raise SandboxError(f"--controllers {args.controllers!r}: expected one name or more")
+    if not levels:
+        raise SandboxError("compare: no level given and no shipped level found")
     for name in names:
         resolve_controller(name)  # unknown names and broken plug-ins fail before any run
+    params = parse_params(args.param or [])
+    out = check_out_dir(Path(args.out))
+    junit = check_out_file(Path(args.junit), "--junit") if args.junit else None
     seeds = list(range(args.seeds)) if args.seeds else None
-    runs = compare(levels, names, backend=args.backend, seeds=seeds,
-                   params=parse_params(args.param or []), progress=not args.quiet)
-    out = Path(args.out)
     command = "skidsteer compare " + " ".join(shlex.quote(a) for a in sys.argv[2:])
-    write_comparison(runs, out, args.backend, command,
-                     Path(args.junit) if args.junit else None)
+    try:
+        runs = compare(levels, names, backend=args.backend, seeds=seeds,
+                       params=params, progress=not args.quiet)
+    except CompareInterrupted as stop:  # keep the finished rows; plots would take too long
+        write_comparison(stop.runs, out, args.backend, command, junit, plots=False)
+        raise KeyboardInterrupt(
+            f"{len(stop.runs)} finished runs kept in {out / 'comparison.md'}"
+        ) from None
+    write_comparison(runs, out, args.backend, command, junit)
     failed = [r for r in runs if not r.summary["passed"]]
+    crashed = [r for r in runs if r.summary.get("error")]
     if not args.quiet:
         print((out / "comparison.md").read_text(encoding="utf-8"))
         print(f"{len(runs) - len(failed)}/{len(runs)} runs passed -> {out}")
-    return 1 if failed else 0
+    for run in crashed:
+        print(f"skidsteer: error: {run.level} {run.controller} seed {run.seed}: "
+              f"{run.summary['error']}", file=sys.stderr)
+    return 3 if crashed else 1 if failed else 0
 
 
 def _level_or_default(arg: str | None, overrides: Sequence[str]) -> Any:
@@ -165,14 +207,15 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from sandbox.sensing.vision.calibration import calibrate
 
     level = _level_or_default(args.level, args.set or [])
+    out = check_out_file(Path(args.out))
     camera = level.sensor.camera
     fit = calibrate(camera, np.random.default_rng(args.seed), args.views, arena=level.arena)
-    out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fit.save(out)
     k = fit.camera_matrix
-    print(f"calibrated from {fit.n_views} rendered checkerboard views; "
-          f"reprojection RMS {fit.rms_px:.3f} px")
+    print(f"calibrated from {fit.n_views} rendered checkerboard views "
+          f"({fit.frames_averaged} frames averaged each); reprojection RMS {fit.rms_px:.3f} px, "
+          f"corners in {100 * fit.coverage:.0f} % of the image")
     print(f"  {'':>6} {'model':>10} {'recovered':>10}")
     for name, true, found in (
         ("fx", camera.focal_px, k[0][0]), ("fy", camera.focal_px, k[1][1]),
@@ -186,21 +229,49 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def cmd_frames(args: argparse.Namespace) -> int:
-    """``skidsteer frames``."""
-    from sandbox.sim.runner import run_level
+    """``skidsteer frames``: the camera's frames as the vision sensor saw them."""
+    import numpy as np
+
+    from controllers import make_controller
+    from sandbox.outputs.video import FrameFormat
+    from sandbox.sensing.vision.frames import FrameSink
+    from sandbox.sensing.vision.sensor import VisionSensor
+    from sandbox.sim.runner import controller_parameters
+    from sandbox.sim.simulation import Simulation
     from sandbox.world.level import load_level
 
+    fmt = FrameFormat(kind=args.format, png_level=args.png_level,
+                      jpeg_quality=args.jpeg_quality)
     path = resolve_level(args.level)
     level = load_level(path, args.set or [])
-    out = Path(args.out)
-    result = run_level(level, controller=args.controller,
-                       params=parse_params(args.param or []), backend=args.backend,
-                       seed=args.seed, duration_s=args.duration, plots=False,
-                       progress=not args.quiet, level_file=str(path), frames_dir=out)
-    frames = len(list(out.glob("frame_*.png")))
-    print(f"{frames} frames ({level.sensor.camera.width_px} x {level.sensor.camera.height_px} "
-          f"px, {level.sensor.camera.fps:g} fps) and frames.csv -> {out}")
-    return 3 if result.summary.get("error") else 0
+    out = check_out_dir(Path(args.out))
+    name = args.controller or level.controller.name
+    ctrl = make_controller(name, controller_parameters(level, name, parse_params(args.param or [])))
+    sim = Simulation(level, backend=args.backend, seed=args.seed, duration_s=args.duration)
+    # The level's own sensor when it is the camera; else a camera watching alongside.
+    watcher = None if isinstance(sim.sensor, VisionSensor) else VisionSensor(
+        level, level.sensor.camera, np.random.default_rng(sim.seed))
+    sensor = sim.sensor if isinstance(sim.sensor, VisionSensor) else watcher
+    assert sensor is not None
+    sink = FrameSink(out, fmt.kind, fmt.imwrite_params())
+    sensor.frame_listener = sink
+    obs = sim.reset()  # again, now that frames are kept: the same run as `skidsteer run`
+    if watcher is not None:
+        watcher.reset(sim.state.pose)
+        watcher.measure(sim.state, sim.backend.rock_poses())
+    ctrl.reset(level.robot, sim.rng.controller)
+    try:
+        while not sim.done:
+            obs = sim.step(ctrl.control(obs))
+            if watcher is not None:
+                watcher.measure(sim.state, sim.backend.rock_poses())
+        sensor.flush()
+    finally:
+        sink.close()
+    cam = level.sensor.camera
+    print(f"{sink.count} {fmt.kind.upper()} frames ({cam.width_px} x {cam.height_px} px, "
+          f"{cam.fps:g} fps, {sink.bytes_written / 1e6:.1f} MB) and frames.csv -> {out}")
+    return 0
 
 
 # ------------------------------------------------------------------------------ parser
@@ -208,10 +279,11 @@ def cmd_frames(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="skidsteer",
         description="Trajectory tracking on skid-steering robots: a pymunk sandbox.",
-        epilog="exit codes: 0 passed, 1 criteria failed, 2 bad input, 3 run stopped early",
+        epilog="exit codes: 0 passed (or ended as asked), 1 criteria failed, 2 bad input, "
+        "3 run stopped early on an error, 130 interrupted",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -222,7 +294,10 @@ def build_parser() -> argparse.ArgumentParser:
         "errors.png into --out. Exit code 0 when the level's pass criteria hold, 1 when "
         "they do not, 2 on bad input, 3 when the run stopped early.",
     )
-    add_run_options(run)
+    add_run_options(run, level_optional=True)
+    run.add_argument("--from", dest="from_summary", metavar="SUMMARY",
+                     help="rerun a run from its summary.json (level, controller, parameters, "
+                     "backend, seed and duration as recorded): the same log, bit for bit")
     run.add_argument("--out", "-o", metavar="DIR", help="output folder (default: runs/NAME)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     run.add_argument("--video", metavar="FILE", help="record the overhead camera's view "
@@ -253,7 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--controllers", "-c", required=True, metavar="A,B,C",
                       help="comma-separated controller names")
     cmp_.add_argument("--backend", "-b", default="physics", help="physics (default) or kinematic")
-    cmp_.add_argument("--seeds", type=int, metavar="N",
+    cmp_.add_argument("--seeds", type=int_at_least(1, 1_000_000), metavar="N",
                       help="run seeds 0..N-1 (default: each level's own seed)")
     cmp_.add_argument("--param", "-p", action="append", metavar="NAME=VALUE",
                       help="a parameter for every controller")
@@ -291,8 +366,10 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("level", nargs="?", help="a level file or name (default: the default camera)")
     cal.add_argument("--out", "-o", default="calibration.json", metavar="FILE",
                      help="calibration file to write (default: calibration.json)")
-    cal.add_argument("--views", type=int, default=16, help="held board views (default 16)")
-    cal.add_argument("--seed", type=int, default=0, help="seed of the board poses and noise")
+    cal.add_argument("--views", type=int_at_least(1, 1000), default=16,
+                     help="held board views (default 16)")
+    cal.add_argument("--seed", type=seed_type, default=0,
+                     help="seed of the board poses and noise")
     cal.add_argument("--set", action="append", metavar="KEY=VALUE",
                      help="override a level field, e.g. sensor.camera.distortion=[-0.3,0.1,0,0,0]")
     cal.set_defaults(func=cmd_calibrate)
@@ -301,35 +378,55 @@ def build_parser() -> argparse.ArgumentParser:
         "frames",
         help="write the overhead camera's frames of a run as PNGs with the true poses",
         description="Run a level headless and write every frame of its overhead camera as "
-        "a PNG, with frames.csv giving the true pose at each frame time (for developing "
-        "vision code).",
+        "a PNG, exactly as the vision sensor read it (noise, blur, rolling shutter, "
+        "compression), with frames.csv giving each frame's capture time k / fps, delivery "
+        "time, true pose, the estimate after it, and whether it was detected and valid.",
     )
     add_run_options(frm)
     frm.add_argument("--out", "-o", required=True, metavar="DIR", help="output folder")
     frm.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    frm.add_argument("--format", choices=("png", "jpg"), default="png",
+                     help="frame files: png (lossless, default) or jpg (about 8x smaller)")
+    frm.add_argument("--png-level", type=int, default=3, metavar="0-9",
+                     help="PNG compression level: 0 fastest/largest, 9 smallest (default 3)")
+    frm.add_argument("--jpeg-quality", type=int, default=90, metavar="1-100",
+                     help="JPEG quality (default 90)")
     frm.set_defaults(func=cmd_frames)
 
     from sandbox.cli.baseline import add_baseline_command
     from sandbox.cli.play import add_play_commands  # neither pygame nor the simulation yet
     from sandbox.cli.sweep import add_sweep_command
 
-    add_play_commands(sub)
+    add_play_commands(sub)  # type: ignore[arg-type]  # a Parser is an ArgumentParser
     add_sweep_command(sub)
     add_baseline_command(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point: parse, dispatch, turn user errors into one line and exit code 2."""
+    """Entry point: parse, dispatch, turn user errors into one line and exit code 2.
+
+    SIGINT and SIGTERM end any command with exit code 130 and one line; the command
+    keeps what finished (a run's log and summary, a sweep's or a comparison's rows).
+    """
     parser = build_parser()
-    args = parser.parse_args(argv)
     try:
-        code: int = args.func(args)
-    except SandboxError as exc:
-        print(f"skidsteer: error: {exc}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:  # pragma: no cover - `skidsteer schema | head`
-        return 0
+        with sigterm_as_interrupt():
+            try:
+                args = parser.parse_args(argv)
+            except SystemExit as exc:  # --help (0) or a bad option (2), already printed
+                return exc.code if isinstance(exc.code, int) else 2
+            try:
+                code: int = args.func(args)
+            except SandboxError as exc:
+                print(f"skidsteer: error: {exc}", file=sys.stderr)
+                return 2
+            except BrokenPipeError:  # pragma: no cover - `skidsteer schema | head`
+                return 0
+    except KeyboardInterrupt as exc:
+        detail = f": {exc}" if str(exc) else ""
+        print(f"skidsteer: interrupted{detail}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     return code
 
 

@@ -2,12 +2,16 @@
 
 ``add_play_commands`` adds both to the main parser. Importing this module is cheap: the
 simulation is imported when a command runs, and pygame only when a window opens, so
-``replay --headless`` runs without it.
+``replay --headless`` runs without it. Without a display, ``play`` (and ``replay``
+without ``--headless``) stop with a one-line error (exit code 2) instead of running an
+invisible window; ``play --headless`` runs one on purpose (scripts).
 
 Exit codes are those of ``skidsteer run``: 0 the level's criteria hold, 1 they do not,
-2 bad input (raised as ``SandboxError``, printed by the main entry point), 3 the run
-stopped early (a session ended before the level's duration) or a replay did not
-reproduce its recording's log.
+2 bad input (raised as ``SandboxError``, printed by the main entry point), 3 a replay did
+not reproduce its recording's log, 130 interrupted (SIGINT or SIGTERM: the outputs and
+the recording are written first). A session the user ends before the level's duration
+(Esc, the window's close button, ``--max-frames``) is not a fault: its summary says
+``"truncated": true`` and the criteria are judged on the part that ran.
 """
 
 from __future__ import annotations
@@ -23,7 +27,10 @@ from sandbox.world.errors import SandboxError
 
 if TYPE_CHECKING:  # the simulation stack is imported when a command runs, not to parse
     from sandbox.play.game import GameResult
+    from sandbox.play.ghost import Ghost
+    from sandbox.play.scores import HighScores
     from sandbox.play.session import Session
+    from sandbox.world.level import Level
 
 EXIT_DIVERGED = 3
 """Exit code of a replay whose log differs from the recorded one."""
@@ -55,6 +62,17 @@ def add_play_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
     play.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     play.add_argument("--no-compare", action="store_true",
                       help="do not run the controllers to rank a game")
+    play.add_argument("--headless", action="store_true",
+                      help="no visible window (SDL's dummy driver; for scripts)")
+    play.add_argument("--video", metavar="FILE",
+                      help="record what the window shows: .mp4 (H.264) or .gif")
+    play.add_argument("--ghost", metavar="FILE",
+                      help="race a recording (--record FILE) of this level, drawn faintly "
+                      "(a --manual game races the level's best run by default)")
+    play.add_argument("--name", metavar="NAME",
+                      help="enter a high score under NAME without asking")
+    play.add_argument("--no-scores", action="store_true",
+                      help="keep no high scores and race no ghost by default")
     play.set_defaults(func=cmd_play)
 
     replay = sub.add_parser(
@@ -92,6 +110,7 @@ def rank_game(session: Session, summary: dict[str, Any]) -> GameResult:
     return compare_with_controllers(
         session.level, summary, backend=sim.backend_name, seed=sim.seed,
         duration_s=sim.time if sim.time > 0 else sim.duration_s,
+        autopilot_share=session.autopilot_share,
     )
 
 
@@ -112,24 +131,120 @@ def cmd_play(args: argparse.Namespace) -> int:
     level = load_level(path, overrides)
     name = args.controller or level.controller.name
     resolve_controller(name)  # unknown names and broken plug-ins fail before the window
+    video = Path(args.video) if args.video else None
+    if video is not None:
+        from sandbox.outputs.encode import check_video_path
+
+        check_video_path(video)
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    from sandbox.play.window import open_window
+
+    screen = open_window(f"skidsteer play - {level.name}", headless=args.headless)
+    _calibrate_with_notice(level, screen)
     session = Session(PlaySetup(
         level=level, controller=name, params=parse_params(args.param or []),
         backend=args.backend, seed=args.seed, duration_s=args.duration,
         level_file=str(path), overrides=overrides, manual=args.manual,
     ))
-    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    from sandbox.outputs.paths import check_out_dir, check_out_file, safe_name
     from sandbox.play.app import PlayApp
+    from sandbox.play.capture import WindowRecorder
 
+    out = check_out_dir(Path(args.out) if args.out else Path("runs") / safe_name(
+        f"play-{level.name}"))
+    record = check_out_file(Path(args.record), "--record") if args.record else None
+    scores = None if args.no_scores else _high_scores()
+    ghost = _ghost(args, session, scores, screen)
     app = PlayApp(session, manual=args.manual, speed=args.speed,
-                  compare=None if args.no_compare else rank_game)
+                  compare=None if args.no_compare else rank_game, screen=screen,
+                  ghost=ghost, scores=scores if args.manual else None, player_name=args.name,
+                  video=None if video is None else WindowRecorder(video))
+    print(f"play {level.name}: Esc or closing the window ends the session, Ctrl-C "
+          "interrupts it (outputs kept)", flush=True)
     try:
-        app.run(max_frames=args.max_frames)
+        try:
+            app.run(max_frames=args.max_frames)
+        except KeyboardInterrupt:  # keep the outputs and the recording, then exit 130
+            summary = judge_truncated(session, session.summary())
+            summary["interrupted"] = True
+            _write_and_report(session, summary, None, out, True, record)
+            raise KeyboardInterrupt(f"play session outputs kept in {out}") from None
         result = app.finish()
     finally:
         app.close()
-    out = Path(args.out) if args.out else Path("runs") / f"play-{level.name}"
-    record = Path(args.record) if args.record else None
-    return _write_and_report(session, result.summary, result.game, out, args.no_plots, record)
+    if video is not None:
+        print(f"video -> {video}")
+    summary = judge_truncated(session, result.summary)
+    code = _write_and_report(session, summary, result.game, out, args.no_plots, record)
+    if result.scores:
+        print("\n".join(result.scores))
+    return 0 if summary["truncated"] and not summary.get("error") else code
+
+
+def judge_truncated(session: Session, summary: dict[str, Any]) -> dict[str, Any]:
+    """Mark a session the user ended early as truncated, judged on the part that ran.
+
+    Ending a session (Esc, the close button, ``--max-frames``) is what the user asked,
+    not a run fault: ``error`` is cleared, ``truncated`` is set, ``criteria_judged``
+    says over how long, and ``passed`` holds when the criteria hold on those steps.
+    """
+    sim = session.sim
+    summary["truncated"] = not sim.done
+    if sim.done:
+        summary["criteria_judged"] = f"on the whole run ({sim.duration_s:g} s)"
+        return summary
+    summary["error"] = None
+    summary["criteria_judged"] = (
+        f"on the {sim.time:.3f} s that ran of the level's {sim.duration_s:g} s"
+    )
+    summary["passed"] = len(sim.log) > 0 and all(
+        c["passed"] for c in summary["criteria"].values()
+    )
+    return summary
+
+
+def _calibrate_with_notice(level: Level, screen: Any) -> None:
+    """Say so, in the window and the terminal, before a camera calibration that takes time."""
+    camera = level.sensor.camera
+    if level.sensor.kind != "vision" or camera.calibration != "auto":
+        return
+    from sandbox.sensing.vision.calibration_cache import cache_dir, is_cached
+
+    if is_cached(camera, level.arena):
+        return
+    from sandbox.play.painter import show_notice
+
+    print(f"calibrating the camera (a few seconds, once: cached in {cache_dir()})",
+          file=sys.stderr)
+    show_notice(screen, "calibrating the camera...",
+                ["a few seconds, once for this camera: the result is cached"])
+
+
+def _high_scores() -> HighScores:
+    from sandbox.play.scores import HighScores
+
+    return HighScores()
+
+
+def _ghost(args: argparse.Namespace, session: Session, scores: HighScores | None,
+           screen: Any) -> Ghost | None:
+    """The ghost to race: ``--ghost FILE``, else in a game the level's best run, if any."""
+    from sandbox.play.ghost import ghost_from_recording, load_ghost
+    from sandbox.play.painter import show_notice
+    from sandbox.play.record import load_recording
+    from sandbox.play.scores import level_key
+
+    if args.ghost:
+        show_notice(screen, "loading the ghost...", [str(args.ghost)])
+        return load_ghost(Path(args.ghost), session.level)
+    if not args.manual or scores is None:
+        return None
+    best = scores.best_recording(level_key(session.level, session.sim.backend_name))
+    if best is None:
+        return None
+    entry, path = best
+    show_notice(screen, "loading the ghost...", [f"the best run, by {entry.name}"])
+    return ghost_from_recording(load_recording(path), f"best: {entry.name}")
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
@@ -154,17 +269,20 @@ def cmd_replay(args: argparse.Namespace) -> int:
         finally:
             app.close()
         cursor.drain(session)  # whatever the window did not show, so the outputs are whole
-    summary = session.summary()
+    summary = judge_truncated(session, session.summary())
     game = None
     if recording.manual and not args.no_compare and len(session.sim.log):
         game = rank_game(session, summary)
-    out = Path(args.out) if args.out else Path("runs") / f"replay-{session.level.name}"
+    from sandbox.outputs.paths import check_out_dir, safe_name
+
+    out = check_out_dir(Path(args.out) if args.out else Path("runs") / safe_name(
+        f"replay-{session.level.name}"))
     code = _write_and_report(session, summary, game, out, args.no_plots, None)
     if not replay_matches(session, recording):
         print(f"skidsteer: error: the replay's log differs from the one recorded in "
               f"{args.file}", file=sys.stderr)
         return EXIT_DIVERGED
-    return code
+    return 0 if summary["truncated"] and not summary.get("error") else code
 
 
 def _write_and_report(session: Session, summary: dict[str, Any], game: GameResult | None,

@@ -15,11 +15,21 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
-from sandbox.sensing.vision.spec import CameraSpec
+from sandbox.sensing.vision.spec import CameraSpec, EkfSpec
+from sandbox.world import limits
 from sandbox.world.errors import FieldCheckError, LevelError
+from sandbox.world.placement import robot_scale_problem, start_problem
 from sandbox.world.robot import RobotSpec
+from sandbox.world.strict import raw_problem
 from sandbox.world.terrain import TerrainPatch
 
 SCHEMA_VERSION = 1
@@ -28,7 +38,7 @@ Point = tuple[float, float]
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 class Arena(_Model):
@@ -135,17 +145,29 @@ class Timing(_Model):
     """Fixed-step, multi-rate timing."""
 
     duration_s: float = Field(30.0, gt=0, description="Run length [s].")
-    physics_hz: float = Field(100.0, gt=0, description="Physics step rate [Hz].")
-    control_hz: float = Field(50.0, gt=0, description="Controller rate [Hz].")
+    physics_hz: float = Field(
+        100.0, gt=0, le=limits.MAX_PHYSICS_HZ, description="Physics step rate [Hz]."
+    )
+    control_hz: float = Field(
+        50.0, gt=0, le=limits.MAX_CONTROL_HZ, description="Controller rate [Hz]."
+    )
 
     @model_validator(mode="after")
     def _check_rates(self) -> Timing:
         ratio = self.physics_hz / self.control_hz
+        if not ratio <= 1e6:
+            raise ValueError(
+                f"physics_hz ({self.physics_hz}) must be at most 1e6 times control_hz "
+                f"({self.control_hz})"
+            )
         if ratio < 1.0 or abs(ratio - round(ratio)) > 1e-9:
             raise ValueError(
                 f"physics_hz ({self.physics_hz}) must be a whole multiple of control_hz "
                 f"({self.control_hz})"
             )
+        too_large = limits.run_size_problem(self.duration_s, self.control_hz, self.physics_hz)
+        if too_large:
+            raise FieldCheckError("duration_s", f"{self.duration_s} s is {too_large}")
         return self
 
     @property
@@ -169,6 +191,17 @@ class Sensor(_Model):
         default_factory=CameraSpec,
         description='The overhead camera (table [sensor.camera]; used when kind = "vision").',
     )
+    estimator: Literal["none", "ekf"] = Field(
+        "none",
+        description=(
+            '"none": the last camera measurement, held between frames; "ekf": an extended '
+            "Kalman filter predicting with the wheel speeds through the ICR model at the "
+            "control rate and correcting with the delayed camera poses (vision only)."
+        ),
+    )
+    ekf: EkfSpec = Field(
+        default_factory=EkfSpec, description="The filter's model and noise (table [sensor.ekf])."
+    )
 
 
 ParamValue = bool | int | float | str
@@ -177,7 +210,14 @@ ParamValue = bool | int | float | str
 class ControllerSection(_Model):
     """The level's default controller and its parameters."""
 
-    name: str = Field("feedforward", description="Registered controller name.")
+    name: str = Field(
+        "feedforward",
+        description=(
+            "A registered controller name or an installed plug-in's entry-point name "
+            "(`skidsteer list` shows both). A level file is data and never names code: "
+            "a file or module:Class spec belongs on the command line (--controller)."
+        ),
+    )
     params: dict[str, ParamValue] = Field(
         default_factory=dict, description="Parameters of the default controller, by name."
     )
@@ -185,6 +225,17 @@ class ControllerSection(_Model):
         default_factory=dict,
         description="Per-controller parameters for this level: tuning.<controller> = {...}.",
     )
+
+    @field_validator("name")
+    @classmethod
+    def _check_name(cls, name: str) -> str:
+        if ":" in name or "/" in name or "\\" in name or name.endswith(".py") or not name:
+            raise ValueError(
+                f"expected a registered controller or an installed plug-in name, got "
+                f"{name!r}; a level file cannot load code: give a file or module:Class "
+                "spec on the command line with --controller"
+            )
+        return name
 
 
 class Criteria(_Model):
@@ -228,7 +279,9 @@ class Level(_Model):
     schema_version: Literal[1] = Field(1, description="Level schema version.")
     name: str = Field(description="Short name.")
     description: str = Field("", description="One line: what the level tests.")
-    seed: int = Field(0, ge=0, description="Default random seed (--seed overrides).")
+    seed: int = Field(
+        0, ge=0, le=limits.MAX_SEED, description="Default random seed (--seed overrides)."
+    )
     arena: Arena = Field(default_factory=Arena)
     robot: RobotSpec = Field(default_factory=RobotSpec)
     start: StartPose = Field(description="The robot's start pose (table [start]).")
@@ -267,12 +320,37 @@ class Level(_Model):
                         _format_loc(("terrain", i, "points_m", j)),
                         f"corner ({x}, {y}) m lies outside the {width} x {height} m arena",
                     )
+        for key, value in _numbers(self.trajectory.model_dump(), "trajectory"):
+            if abs(value) > limits.MAX_MAGNITUDE:
+                raise FieldCheckError(
+                    key, f"expected at most {limits.MAX_MAGNITUDE:g} in size (got {value!r})"
+                )
+        blocked = start_problem(self.start_pose_rad, self.robot, self.arena, self.stones)
+        if blocked:
+            raise FieldCheckError("start", blocked)
+        scale = robot_scale_problem(self.robot)
+        if scale:
+            raise FieldCheckError(*scale)
         return self
 
     @property
     def start_pose_rad(self) -> tuple[float, float, float]:
         """The start pose as (x [m], y [m], theta [rad])."""
         return (self.start.x_m, self.start.y_m, math.radians(self.start.theta_deg))
+
+
+def _numbers(node: Any, path: str) -> Iterable[tuple[str, float]]:
+    """Every number in a dumped model, with its key path (for the magnitude limit)."""
+    if isinstance(node, bool):
+        return
+    if isinstance(node, int | float):
+        yield path, float(node)
+    elif isinstance(node, dict):
+        for key, value in node.items():
+            yield from _numbers(value, f"{path}.{key}")
+    elif isinstance(node, list | tuple):
+        for i, value in enumerate(node):
+            yield from _numbers(value, f"{path}[{i}]")
 
 
 # --------------------------------------------------------------------------- loading
@@ -344,6 +422,9 @@ def default_level(overrides: Sequence[str] = (), robot: RobotSpec | None = None)
 
 def validate_level(raw: Mapping[str, Any], source: str = "<level>") -> Level:
     """Validate a level given as a plain mapping (as parsed from TOML)."""
+    problem = raw_problem(Level, raw)
+    if problem is not None:
+        raise LevelError(source, *problem)
     try:
         return Level.model_validate(raw)
     except ValidationError as exc:

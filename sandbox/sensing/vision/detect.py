@@ -1,11 +1,15 @@
 """Find the rocket plate in a frame and turn it into an arena pose (the paper's section V).
 
-The pipeline (REFERENCES.md, "Overhead-camera pose estimation"):
+The pipeline:
 
 1. Threshold on the plate's colour: the score is the plate's strongest BGR channel minus
    its weakest (R - B for the default orange plate), near zero on the grey floor and the
    neutral robot; the threshold is half the brightest score found, so it follows the
-   lighting.
+   lighting. The plate is present when the peak score clears a presence threshold:
+   0.35 x the configured contrast, or (``adaptive_threshold``) the region's median score
+   plus the larger of 8 noise sigmas (the 84th percentile less the median) and 8 % of
+   the configured contrast, but never above the fixed threshold, so that a dim frame
+   still detects and a very noisy one is left to the plate checks.
 2. The largest contour (``cv2.findContours``); too small: not detected.
 3. Centroid from ``cv2.moments`` of the filled contour: cx = m10/m00, cy = m01/m00.
 4. Heading from the contour point farthest from the centroid (the nose). With
@@ -23,7 +27,9 @@ The pipeline (REFERENCES.md, "Overhead-camera pose estimation"):
 
 The search runs in a region of interest around the last detection; when the plate is not
 found there (or touches the region's edge), the whole frame is searched. A plate cut by
-the image's edge is not detected (its centroid would be wrong).
+the image's edge is not detected (its centroid would be wrong); with ``plate_checks`` it
+is reported, flagged invalid, and every detection is checked against the plate's known
+outline (``plate_check``): ``valid`` and ``quality`` say how far to trust it.
 """
 
 from __future__ import annotations
@@ -36,7 +42,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sandbox.sensing.vision.camera import UNDISTORT_CRITERIA, CameraModel, CameraSpec
-from sandbox.sensing.vision.render import Image, polygon_centroid, rocket_plate
+from sandbox.sensing.vision.effects import SensorFrame, frame_pixels
+from sandbox.sensing.vision.plate_check import PlateCheck
+from sandbox.sensing.vision.shapes import Image, polygon_centroid, rocket_plate
 from sandbox.world.robot import RobotSpec
 from sandbox.world.types import wrap_angle
 
@@ -55,6 +63,9 @@ class Detection:
         v_px: centroid, image row (down) [px].
         area_px: plate area in the image [px^2].
         full_search: the plate was found by searching the whole frame.
+        valid: the plate checks passed (always True without ``plate_checks``).
+        quality: agreement with the plate's projected outline, IoU [0-1] (1 unchecked).
+        reason: why the detection is not valid ("" when it is).
     """
 
     x_m: float
@@ -64,6 +75,9 @@ class Detection:
     v_px: float
     area_px: float
     full_search: bool
+    valid: bool = True
+    quality: float = 1.0
+    reason: str = ""
 
 
 class HeadingUnwrapper:
@@ -127,11 +141,19 @@ class PlateDetector:
         self.expected_area_px = area_m2 * scale * scale
         self._min_area = 0.3 * self.expected_area_px
         self._half = math.ceil(1.3 * radius_m * scale) + roi_margin_px
+        self._checks = PlateCheck(model, plate, spec.plate_height_m) if spec.plate_checks else None
+        if self._checks is not None:
+            # The window follows the plate's predicted position (constant image velocity):
+            # a smaller margin does, which is less to make and read.
+            self._half = math.ceil(1.3 * radius_m * scale) + max(roi_margin_px // 2, 4)
+        self._prev: tuple[float, float] | None = None
         self._width, self._height = model.width, model.height
         self._last: tuple[float, float] | None = None
         self._pixels = np.zeros((6, 1, 2))
         self._rt = np.ascontiguousarray(model.rotation.T)
         self._centre = model.position
+        self._contrast = contrast
+        self._adaptive = spec.adaptive_threshold
 
     def _to_plane(self, pixels: NDArray[np.float64]) -> NDArray[np.float64]:
         """Pixels (N, 1, 2) to world (x, y) (N, 2) [m] on the plate's plane."""
@@ -148,36 +170,57 @@ class PlateDetector:
     def reset(self) -> None:
         """Forget the last position (the next search covers the whole frame)."""
         self._last = None
+        self._prev = None
 
-    def detect(self, frame: Image) -> Detection | None:
+    def detect(self, frame: Image | SensorFrame) -> Detection | None:
         """Find the plate in ``frame`` (H, W, 3) BGR; None when it is not seen."""
         if self._last is not None:
             u, v = self._last
+            if self._checks is not None and self._prev is not None:
+                u, v = 2.0 * u - self._prev[0], 2.0 * v - self._prev[1]
             x0 = max(int(u) - self._half, 0)
             y0 = max(int(v) - self._half, 0)
             x1 = min(int(u) + self._half + 1, self._width)
             y1 = min(int(v) + self._half + 1, self._height)
             if x0 < x1 and y0 < y1:
                 found = self._search(frame, x0, y0, x1, y1, full=False)
-                if found is not False:
+                if (isinstance(found, Detection) and found.valid) or found is None:
                     return self._finish(found)
-        return self._finish(self._search(frame, 0, 0, frame.shape[1], frame.shape[0], full=True))
+        found = self._search(frame, 0, 0, frame.shape[1], frame.shape[0], full=True)
+        return self._finish(found)
 
     def _finish(self, found: Detection | bool | None) -> Detection | None:
         if isinstance(found, Detection):
+            self._prev = self._last if found.valid else None
             self._last = (found.u_px, found.v_px)
             return found
         self._last = None
+        self._prev = None
         return None
 
+    def presence_threshold(self, score: NDArray[np.uint8]) -> float:
+        """The peak score above which a plate is present in ``score`` [grey levels]."""
+        if not self._adaptive:
+            return self._min_score
+        sample = score if score.size <= 40000 else score[::4, ::4]
+        hist = cv2.calcHist([np.ascontiguousarray(sample)], [0], None, [256], [0, 256]).ravel()
+        cdf = np.cumsum(hist)
+        median, p84 = np.searchsorted(cdf, (0.5 * cdf[-1], 0.84 * cdf[-1]))
+        sigma = max(float(p84 - median), 0.5)  # the plate is a few % of the pixels at most
+        adaptive = float(median) + max(8.0 * sigma, 0.08 * self._contrast)
+        return min(adaptive, self._min_score)  # never stricter than the fixed threshold
+
     def _search(
-        self, frame: Image, x0: int, y0: int, x1: int, y1: int, full: bool
+        self, frame: Image | SensorFrame, x0: int, y0: int, x1: int, y1: int, full: bool
     ) -> Detection | bool | None:
         """Detect in frame[y0:y1, x0:x1]; False: retry on the whole frame."""
-        roi = frame[y0:y1, x0:x1]
-        score = cv2.subtract(cv2.extractChannel(roi, self._hi), cv2.extractChannel(roi, self._lo))
+        roi = frame_pixels(frame, x0, y0, x1, y1)
+        score: Image = np.asarray(
+            cv2.subtract(cv2.extractChannel(roi, self._hi), cv2.extractChannel(roi, self._lo)),
+            dtype=np.uint8,
+        )
         peak = cv2.minMaxLoc(score)[1]
-        if peak < self._min_score:
+        if peak < self.presence_threshold(score):
             return None if full else False
         mask = cv2.threshold(score, 0.5 * peak, 255, cv2.THRESH_BINARY)[1]
         contours = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0]
@@ -191,7 +234,17 @@ class PlateDetector:
         if area < self._min_area:
             return None if full else False
         bx, by, bw, bh = cv2.boundingRect(contour)
-        if bx == 0 or by == 0 or bx + bw >= x1 - x0 or by + bh >= y1 - y0:
+        cut = bx == 0 or by == 0 or bx + bw >= x1 - x0 or by + bh >= y1 - y0
+        if self._checks is not None:
+            # Within 2 px of the image's edge: the plate's thin nose may be past it.
+            ax0, ay0, e = bx + x0, by + y0, 2
+            at_image_edge = (
+                ax0 <= e or ay0 <= e or ax0 + bw >= self._width - e or ay0 + bh >= self._height - e
+            )
+            if cut and not full and not at_image_edge:
+                return False
+            cut = at_image_edge
+        elif cut:
             # Cut by the region's edge: search the whole frame; cut by the image's edge,
             # the plate is partly out of view and its centroid would be wrong.
             return None if full else False
@@ -238,7 +291,30 @@ class PlateDetector:
             syy = b0 * j10 + b1 * j11
             axis = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
             theta = axis if abs(wrap_angle(axis - nose)) <= 0.5 * math.pi else axis + math.pi
-        return Detection(xc, yc, wrap_angle(theta), float(u_c), float(v_c), float(m00) / peak, full)
+        area_px = float(m00) / peak
+        if self._checks is None:
+            return Detection(xc, yc, wrap_angle(theta), float(u_c), float(v_c), area_px, full)
+        # The blob alone, in its box grown by a margin, against the plate's outline.
+        g = 8
+        wx0, wy0 = bx + x0 - g, by + y0 - g
+        blob = np.zeros((bh + 2 * g, bw + 2 * g), np.uint8)
+        cv2.drawContours(blob, [contour], 0, 255, cv2.FILLED, offset=(-bx + g, -by + g))
+        inside = cv2.mean(score, mask=mask)[0] if len(contours) == 1 else peak
+        blob_px = float(cv2.countNonZero(blob))
+        result = self._checks.check(blob, (wx0, wy0), (xc, yc, theta), blob_px, inside / peak)
+        reason = "cut by the image edge" if cut else result.reason
+        return Detection(
+            xc,
+            yc,
+            wrap_angle(result.theta_rad),
+            float(u_c),
+            float(v_c),
+            area_px,
+            full,
+            valid=not cut and result.valid,
+            quality=result.quality,
+            reason=reason,
+        )
 
 
 def annotate(
