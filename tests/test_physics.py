@@ -27,6 +27,12 @@ from sandbox.world.robot import GRAVITY, RobotSpec
 from sandbox.world.types import Pose, WheelSpeeds
 
 
+IDEAL_WHEELS = {"battery_voltage_v": 1e9, "speed_loop_kp_v_s_per_rad": 1e8,
+                "speed_loop_ki_v_per_rad": 0.0}
+"""A speed loop so stiff, on a battery so large, that the belts are speed sources (the
+load moves them by R F / (A k_p) < 1e-8 rad/s): for tests of the friction step itself."""
+
+
 def make_level(
     robot: dict[str, Any] | None = None,
     stones: list[dict[str, Any]] | None = None,
@@ -164,7 +170,7 @@ def test_a_sliding_contact_never_reverses_its_slip() -> None:
             "name": "test",
             "start": {"x_m": 1.2, "y_m": 1.35},
             "trajectory": {"kind": "line", "start_m": [0.0, 0.0]},
-            "robot": {"rolling_resistance": 0.0, "slip_epsilon_mps": 1e-4},
+            "robot": {"rolling_resistance": 0.0, "slip_epsilon_mps": 1e-4, **IDEAL_WHEELS},
             "timing": {"physics_hz": 50.0, "control_hz": 50.0},
         }
     )
@@ -191,8 +197,9 @@ def test_a_sliding_contact_never_reverses_its_slip() -> None:
 
 @pytest.mark.parametrize("command", [(10.0, 10.0), (10.0, -10.0), (10.0, 4.0)])
 def test_step_response_does_not_ring(command: tuple[float, float]) -> None:
-    # Instant belt speeds (no wheel lag) are the hardest case for a friction step.
-    backend = make(make_level(robot={"wheel_time_constant_s": 0.0}))
+    # Instant belt speeds (no wheel lag, ideal wheels) are the hardest case for a
+    # friction step.
+    backend = make(make_level(robot={"wheel_time_constant_s": 0.0, **IDEAL_WHEELS}))
     twists = []
     for _ in range(500):
         backend.advance(WheelSpeeds(*command), 1)
@@ -201,7 +208,8 @@ def test_step_response_does_not_ring(command: tuple[float, float]) -> None:
     arr = np.array(twists)
     final = arr[-1]
     for j in range(2):
-        span = max(abs(final[j]), 1e-9)
+        # (A component that is zero by symmetry carries rounding noise of ~1e-17.)
+        span = max(abs(final[j]), 1e-6)
         overshoot = np.max(np.abs(arr[:, j])) - abs(final[j])
         assert overshoot <= 1e-3 * span
         assert np.max(np.abs(np.diff(arr[-100:, j]))) <= 1e-9 * span
@@ -274,7 +282,9 @@ def test_command_is_clipped_to_wheel_saturation() -> None:
 
 
 def test_wheel_loop_is_the_first_order_lag() -> None:
-    level = make_level()
+    # With a speed loop that holds any load the belts follow the command's lag exactly
+    # (the RP6's own loop: tests/test_physics_motors.py).
+    level = make_level(robot=IDEAL_WHEELS)
     backend = make(level)
     backend.advance(WheelSpeeds(10.0, 5.0), 7)
     a = lag_factor(backend.dt, level.robot.wheel_time_constant_s)

@@ -2,7 +2,9 @@
 
 Section IV of the paper: the controller's (u, v, r) become wheel angular speeds through
 eq. (18)-(19); these are scaled to the wheels' saturation and passed through a
-first-order transfer function that stands for the wheel speed loops.
+first-order transfer function that stands for the wheel speed loops. The physics backend
+uses that lag as the reference of each track's motor speed loop, whose voltage saturates
+at the battery (``sandbox.backends.physics.motors``, ``docs/physics.md``, "Motors").
 """
 
 from __future__ import annotations

@@ -57,6 +57,7 @@ from sandbox.backends.physics import (
     step_sums,
 )
 from sandbox.backends.physics.motors import (
+    BRANCH_PASSES,
     MotorConstants,
     TrackDrive,
     belt_row,
@@ -297,21 +298,28 @@ class BatchPhysics:
             px, py, pw, wl, wr = vx, vy, w, w0l, w0r
             for _it in range(RELINEARISATIONS + 1):
                 sums = self._sums(px, py, pw, radius * wl, radius * wr, own, own_terms)
-                row_l = belt_row(w0l, wl, volts_l, mode_l, sums.belt_left, sums.cond_left,
-                                 motor, dt)
-                row_r = belt_row(w0r, wr, volts_r, mode_r, sums.belt_right, sums.cond_right,
-                                 motor, dt)
-                coupled = couple(sums, (*row_l, *row_r), (w0l - wl, w0r - wr), levers,
-                                 radius, dt)
-                fx, fy, tq = implicit_wrench(coupled, mass, inertia, dt, qx - px, qy - py,
-                                             w - pw)
-                ex, ey, ew = qx + dt * fx / mass, qy + dt * fy / mass, w + dt * tq / inertia
-                moved = (ex - px, ew - pw)
-                wl = belt_speed(w0l, row_l, sums.cond_left, p.lever_l, moved, radius, dt)
-                wr = belt_speed(w0r, row_r, sums.cond_right, p.lever_r, moved, radius, dt)
-                used_l, used_r = mode_l, mode_r
-                mode_l = voltage_mode(w0l, wl, volts_l, motor, dt)
-                mode_r = voltage_mode(w0r, wr, volts_r, motor, dt)
+                for _pass in range(BRANCH_PASSES):
+                    # Every pass (the physics backend stops once the branches agree, when
+                    # the further passes would repeat the same numbers).
+                    row_l = belt_row(w0l, wl, volts_l, mode_l, sums.belt_left,
+                                     sums.cond_left, motor, dt)
+                    row_r = belt_row(w0r, wr, volts_r, mode_r, sums.belt_right,
+                                     sums.cond_right, motor, dt)
+                    coupled = couple(sums, (*row_l, *row_r), (w0l - wl, w0r - wr), levers,
+                                     radius, dt)
+                    fx, fy, tq = implicit_wrench(coupled, mass, inertia, dt, qx - px,
+                                                 qy - py, w - pw)
+                    ex, ey, ew = (qx + dt * fx / mass, qy + dt * fy / mass,
+                                  w + dt * tq / inertia)
+                    moved = (ex - px, ew - pw)
+                    end_l = belt_speed(w0l, row_l, sums.cond_left, p.lever_l, moved, radius,
+                                       dt)
+                    end_r = belt_speed(w0r, row_r, sums.cond_right, p.lever_r, moved, radius,
+                                       dt)
+                    used_l, used_r = mode_l, mode_r
+                    mode_l = voltage_mode(w0l, end_l, volts_l, mode_l, motor, dt)
+                    mode_r = voltage_mode(w0r, end_r, volts_r, mode_r, motor, dt)
+                wl, wr = end_l, end_r
                 px, py, pw = ex, ey, ew
             co, si = co * ct - si * st, si * ct + co * st
             out[:n, 0] = co * fx - si * fy
@@ -341,8 +349,8 @@ class BatchPhysics:
                                               radius, dt), wr)
                 used_l = np.where(hit, mode_l, used_l)
                 used_r = np.where(hit, mode_r, used_r)
-                mode_l = np.where(hit, voltage_mode(w0l, wl, volts_l, motor, dt), mode_l)
-                mode_r = np.where(hit, voltage_mode(w0r, wr, volts_r, motor, dt), mode_r)
+                mode_l = np.where(hit, voltage_mode(w0l, wl, volts_l, mode_l, motor, dt), mode_l)
+                mode_r = np.where(hit, voltage_mode(w0r, wr, volts_r, mode_r, motor, dt), mode_r)
             drive_l, _ = drive_end(drive_l, ref_l, wl, volts_l, used_l, motor, dt, minimum,
                                    maximum)
             drive_r, _ = drive_end(drive_r, ref_r, wr, volts_r, used_r, motor, dt, minimum,

@@ -3,6 +3,8 @@
 The package is split by concept (``docs/physics.md`` explains each):
 
 - ``friction``: the per-contact friction law and the linearly implicit step;
+- ``motors``: each track's DC motor, gearbox and voltage speed loop, and the belts' part
+  of the implicit step;
 - ``contacts``: the track sample points, their loads and per-contact coefficients;
 - ``bumps``: how a track rides on a bump (lift, load shift, jolt);
 - ``space``: the pymunk space, the robot's body, walls, rocks and bump sensors;

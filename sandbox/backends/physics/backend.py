@@ -32,6 +32,7 @@ from sandbox.backends.physics.friction import (
     step_sums,
 )
 from sandbox.backends.physics.motors import (
+    BRANCH_PASSES,
     TrackDrive,
     belt_row,
     belt_speed,
@@ -193,21 +194,28 @@ class PhysicsBackend:
             px, py, pw, wl, wr = vx, vy, w, w0l, w0r
             for _it in range(RELINEARISATIONS + 1):
                 sums = step_sums(px, py, pw, radius * wl, radius * wr, eps2, terms, sqrt, 0.0)
-                row_l = belt_row(w0l, wl, volts_l, mode_l, sums.belt_left, sums.cond_left,
-                                 motor, dt)
-                row_r = belt_row(w0r, wr, volts_r, mode_r, sums.belt_right, sums.cond_right,
-                                 motor, dt)
-                coupled = couple(sums, (*row_l, *row_r), (w0l - wl, w0r - wr), self._levers,
-                                 radius, dt)
-                fx, fy, tq = implicit_wrench(coupled, mass, inertia, dt, qx - px, qy - py,
-                                             w - pw)
-                ex, ey, ew = qx + dt * fx / mass, qy + dt * fy / mass, w + dt * tq / inertia
-                moved = (ex - px, ew - pw)
-                wl = belt_speed(w0l, row_l, sums.cond_left, lever_l, moved, radius, dt)
-                wr = belt_speed(w0r, row_r, sums.cond_right, lever_r, moved, radius, dt)
-                used_l, used_r = mode_l, mode_r
-                mode_l = voltage_mode(w0l, wl, volts_l, motor, dt)
-                mode_r = voltage_mode(w0r, wr, volts_r, motor, dt)
+                for _pass in range(BRANCH_PASSES):
+                    # Solve on the guessed voltage branches; again on the branches the
+                    # solution lies on until they agree.
+                    row_l = belt_row(w0l, wl, volts_l, mode_l, sums.belt_left,
+                                     sums.cond_left, motor, dt)
+                    row_r = belt_row(w0r, wr, volts_r, mode_r, sums.belt_right,
+                                     sums.cond_right, motor, dt)
+                    coupled = couple(sums, (*row_l, *row_r), (w0l - wl, w0r - wr),
+                                     self._levers, radius, dt)
+                    fx, fy, tq = implicit_wrench(coupled, mass, inertia, dt, qx - px,
+                                                 qy - py, w - pw)
+                    ex, ey, ew = (qx + dt * fx / mass, qy + dt * fy / mass,
+                                  w + dt * tq / inertia)
+                    moved = (ex - px, ew - pw)
+                    end_l = belt_speed(w0l, row_l, sums.cond_left, lever_l, moved, radius, dt)
+                    end_r = belt_speed(w0r, row_r, sums.cond_right, lever_r, moved, radius, dt)
+                    used_l, used_r = mode_l, mode_r
+                    mode_l = voltage_mode(w0l, end_l, volts_l, mode_l, motor, dt)
+                    mode_r = voltage_mode(w0r, end_r, volts_r, mode_r, motor, dt)
+                    if mode_l == used_l and mode_r == used_r:
+                        break  # (a batch runs every pass; the rest would repeat this one)
+                wl, wr = end_l, end_r
                 px, py, pw = ex, ey, ew
             co, si = co * ct - si * st, si * ct + co * st
             body.force = (co * fx - si * fy, si * fx + co * fy)
@@ -228,8 +236,8 @@ class PhysicsBackend:
                                  sums.cond_right, motor, dt)
                 wl = belt_speed(w0l, row_l, sums.cond_left, lever_l, (0.0, 0.0), radius, dt)
                 wr = belt_speed(w0r, row_r, sums.cond_right, lever_r, (0.0, 0.0), radius, dt)
-                mode_l = voltage_mode(w0l, wl, volts_l, motor, dt)
-                mode_r = voltage_mode(w0r, wr, volts_r, motor, dt)
+                mode_l = voltage_mode(w0l, wl, volts_l, mode_l, motor, dt)
+                mode_r = voltage_mode(w0r, wr, volts_r, mode_r, motor, dt)
             drive_l, _ = drive_end(drive_l, ref_l, wl, volts_l, used_l, motor, dt, min, max)
             drive_r, _ = drive_end(drive_r, ref_r, wr, volts_r, used_r, motor, dt, min, max)
             if touching:

@@ -48,6 +48,10 @@ from sandbox.world.robot import RobotSpec
 
 Num = Any
 """A float (one robot) or a float array (one value per robot of a batch)."""
+BRANCH_PASSES = 3
+"""Solves per relinearisation that look for the voltage branch (below saturation, at +V_b,
+at -V_b) the step's end lies on: each solves on the branches the previous one ended on
+[-]."""
 
 
 class MotorConstants(NamedTuple):
@@ -232,10 +236,17 @@ def belt_speed(
     return w0 + dt * ((r + radius * conductance * (dx - lever * dw)) / h)
 
 
-def voltage_mode(w0: Num, w_new: Num, volts0: Num, c: MotorConstants, dt: float) -> Num:
-    """The branch the step's end lies on: 0 below saturation, +1 / -1 at +V_b / -V_b."""
+def voltage_mode(
+    w0: Num, w_new: Num, volts0: Num, prev: Num, c: MotorConstants, dt: float
+) -> Num:
+    """The branch the step's end lies on: 0 below saturation, +1 / -1 at +V_b / -V_b.
+
+    A solve on one saturated branch that ends beyond the other one moves to the branch
+    between them (the root of the monotone belt equation lies there), never across.
+    """
     end = volts0 - (c.kp + dt * c.ki) * (w_new - w0)
-    return 1.0 * (end > c.volts) - 1.0 * (end < -c.volts)
+    raw = 1.0 * (end > c.volts) - 1.0 * (end < -c.volts)
+    return raw * (1.0 - 1.0 * (abs(raw - prev) > 1.5))
 
 
 def drive_end(
