@@ -26,7 +26,6 @@ from sandbox.world.level import Level, validate_level
 from sandbox.world.robot import GRAVITY, RobotSpec
 from sandbox.world.types import Pose, WheelSpeeds
 
-
 IDEAL_WHEELS = {"battery_voltage_v": 1e9, "speed_loop_kp_v_s_per_rad": 1e8,
                 "speed_loop_ki_v_per_rad": 0.0}
 """A speed loop so stiff, on a battery so large, that the belts are speed sources (the

@@ -39,7 +39,9 @@ from sandbox.backends.physics import (
     COLLISION_ROCK,
     COLLISION_WALL,
     RELINEARISATIONS,
+    SETTLED_MPS,
     ContactTerms,
+    FlatTrack,
     Layout,
     StepSums,
     add_bump_sensor,
@@ -47,17 +49,19 @@ from sandbox.backends.physics import (
     add_rock,
     add_walls,
     contact_terms,
+    flat_sums,
+    flat_tracks,
     implicit_wrench,
     new_space,
     non_robot_shape,
     pose_terms,
+    relinearisation_gap,
     robot_coefficients,
     robot_state,
     rock_poses,
     step_sums,
 )
 from sandbox.backends.physics.motors import (
-    BRANCH_PASSES,
     MotorConstants,
     TrackDrive,
     belt_row,
@@ -101,6 +105,7 @@ class _Params:
     mass: FloatArray
     inertia: FloatArray
     flat: list[ContactTerms]
+    tracks: tuple[FlatTrack, ...]
 
 
 def _check_compatible(levels: Sequence[Level]) -> None:
@@ -168,6 +173,7 @@ class BatchPhysics:
             mass=col([s.mass_kg for s in specs]),
             inertia=col([s.moment_of_inertia for s in specs]),
             flat=flat,
+            tracks=flat_tracks(flat),
         )
         self._specs = specs
         self._layouts = layouts
@@ -294,33 +300,43 @@ class BatchPhysics:
             ct, st = _cos(wdt), _sin(wdt)
             qx, qy = ct * vx + st * vy, ct * vy - st * vx
             # As in the physics backend: body and belts in one implicit step, solved at
-            # the start and relinearised at the previous solution's end.
+            # the start and relinearised at the previous solution's end until it settles;
+            # a settled robot keeps its last solution while the others go on.
             px, py, pw, wl, wr = vx, vy, w, w0l, w0r
+            lx, ly = qx, qy
+            fx = fy = tq = np.zeros(n)
+            used_l, used_r = mode_l, mode_r
+            active = np.ones(n, dtype=bool)
             for _it in range(RELINEARISATIONS + 1):
                 sums = self._sums(px, py, pw, radius * wl, radius * wr, own, own_terms)
-                for _pass in range(BRANCH_PASSES):
-                    # Every pass (the physics backend stops once the branches agree, when
-                    # the further passes would repeat the same numbers).
-                    row_l = belt_row(w0l, wl, volts_l, mode_l, sums.belt_left,
-                                     sums.cond_left, motor, dt)
-                    row_r = belt_row(w0r, wr, volts_r, mode_r, sums.belt_right,
-                                     sums.cond_right, motor, dt)
-                    coupled = couple(sums, (*row_l, *row_r), (w0l - wl, w0r - wr), levers,
-                                     radius, dt)
-                    fx, fy, tq = implicit_wrench(coupled, mass, inertia, dt, qx - px,
-                                                 qy - py, w - pw)
-                    ex, ey, ew = (qx + dt * fx / mass, qy + dt * fy / mass,
-                                  w + dt * tq / inertia)
-                    moved = (ex - px, ew - pw)
-                    end_l = belt_speed(w0l, row_l, sums.cond_left, p.lever_l, moved, radius,
-                                       dt)
-                    end_r = belt_speed(w0r, row_r, sums.cond_right, p.lever_r, moved, radius,
-                                       dt)
-                    used_l, used_r = mode_l, mode_r
-                    mode_l = voltage_mode(w0l, end_l, volts_l, mode_l, motor, dt)
-                    mode_r = voltage_mode(w0r, end_r, volts_r, mode_r, motor, dt)
-                wl, wr = end_l, end_r
+                row_l = belt_row(w0l, wl, volts_l, mode_l, sums.belt_left, sums.cond_left,
+                                 motor, dt)
+                row_r = belt_row(w0r, wr, volts_r, mode_r, sums.belt_right, sums.cond_right,
+                                 motor, dt)
+                coupled = couple(sums, (*row_l, *row_r), (w0l - wl, w0r - wr), levers,
+                                 radius, dt)
+                nfx, nfy, ntq = implicit_wrench(coupled, mass, inertia, dt, qx - px, qy - py,
+                                                w - pw)
+                fx, fy = np.where(active, nfx, fx), np.where(active, nfy, fy)
+                tq = np.where(active, ntq, tq)
+                ex, ey, ew = qx + dt * nfx / mass, qy + dt * nfy / mass, w + dt * ntq / inertia
+                moved = (ex - px, ew - pw)
+                nwl = belt_speed(w0l, row_l, sums.cond_left, p.lever_l, moved, radius, dt)
+                nwr = belt_speed(w0r, row_r, sums.cond_right, p.lever_r, moved, radius, dt)
+                nmode_l = voltage_mode(w0l, nwl, volts_l, mode_l, motor, dt)
+                nmode_r = voltage_mode(w0r, nwr, volts_r, mode_r, motor, dt)
+                gap = relinearisation_gap(ex, ey, ew, lx, ly, pw) + radius * (
+                    abs(nwl - wl) + abs(nwr - wr))
+                settled = (gap < SETTLED_MPS) & (nmode_l == mode_l) & (nmode_r == mode_r)
+                wl, wr = np.where(active, nwl, wl), np.where(active, nwr, wr)
+                used_l, used_r = np.where(active, mode_l, used_l), np.where(active, mode_r, used_r)
+                mode_l = np.where(active, nmode_l, mode_l)
+                mode_r = np.where(active, nmode_r, mode_r)
+                active &= ~settled
+                if not active.any():
+                    break
                 px, py, pw = ex, ey, ew
+                lx, ly = ex, ey
             co, si = co * ct - si * st, si * ct + co * st
             out[:n, 0] = co * fx - si * fy
             out[:n, 1] = si * fx + co * fy
@@ -371,15 +387,21 @@ class BatchPhysics:
         vl: FloatArray,
         vr: FloatArray,
         own: list[int],
-        own_terms: list[list[ContactTerms]],
+        own_terms: list[list[ContactTerms] | None],
     ) -> StepSums:
-        """Every robot's contact sums: flat ground on arrays, the ``own`` robots one by one."""
+        """Every robot's contact sums: flat ground on arrays, the ``own`` robots one by one.
+
+        An ``own`` robot whose contacts are the flat ground's after all (``None``) keeps
+        its flat sums.
+        """
         p = self._p
-        sums = step_sums(vx, vy, w, vl, vr, p.eps2, p.flat, np.sqrt, np.zeros(self.n))
-        if not own:
+        sums = flat_sums(vx, vy, w, vl, vr, p.eps2, p.tracks, np.sqrt, np.zeros(self.n))
+        if not any(t is not None for t in own_terms):
             return sums
         columns = [np.array(v, dtype=np.float64) for v in sums]
         for i, terms in zip(own, own_terms, strict=True):
+            if terms is None:
+                continue
             one = step_sums(float(vx[i]), float(vy[i]), float(w[i]), float(vl[i]),
                             float(vr[i]), float(p.eps2[i]), terms, math.sqrt, 0.0)
             for column, value in zip(columns, one, strict=True):

@@ -13,9 +13,12 @@ emerge from the contact forces.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pymunk
+from pymunk._chipmunk import lib as _chipmunk
 
 from sandbox.backends import RobotState
 from sandbox.backends.physics.bumps import bumps_under_tracks, track_pivots
@@ -27,12 +30,16 @@ from sandbox.backends.physics.contacts import (
 )
 from sandbox.backends.physics.friction import (
     RELINEARISATIONS,
+    SETTLED_MPS,
     ContactTerms,
+    StepSums,
+    flat_sums,
+    flat_tracks,
     implicit_wrench,
+    relinearisation_gap,
     step_sums,
 )
 from sandbox.backends.physics.motors import (
-    BRANCH_PASSES,
     TrackDrive,
     belt_row,
     belt_speed,
@@ -54,13 +61,12 @@ from sandbox.backends.physics.space import (
     add_walls,
     new_space,
     non_robot_shape,
-    robot_state,
     rock_poses,
 )
 from sandbox.world.level import Bump, Level, Rock
 from sandbox.world.robot import RobotSpec
 from sandbox.world.terrain import TerrainMap
-from sandbox.world.types import Pose, WheelSpeeds
+from sandbox.world.types import Pose, Twist, WheelSpeeds
 
 
 def pose_terms(
@@ -71,8 +77,11 @@ def pose_terms(
     bumps: list[Bump],
     position: tuple[float, float],
     rotation: tuple[float, float],
-) -> list[ContactTerms]:
+) -> list[ContactTerms] | None:
     """The contacts of a robot at a pose: each sample's terrain, pivots where it rests.
+
+    ``None`` when they are the flat-ground contacts (no terrain patches and no track
+    resting on a bump): the step then takes the factored flat sums.
 
     Args:
         spec: the robot.
@@ -88,6 +97,8 @@ def pose_terms(
         coefficients = (mu_long.tolist(), mu_lat.tolist(), roll.tolist())
     near = bumps_under_tracks(spec, bumps, position, rotation) if bumps else []
     pivots = track_pivots(spec, near, position, rotation, layout.side_loads) if near else []
+    if terrain.empty and not pivots:
+        return None
     return contact_terms(spec, layout, *coefficients, pivots)
 
 
@@ -112,6 +123,7 @@ class PhysicsBackend:
         self._layout = Layout(spec)
         self._coefficients = robot_coefficients(spec, len(self._layout.loads))
         self._flat = contact_terms(spec, self._layout, *self._coefficients)
+        self._flat_tracks = flat_tracks(self._flat)
         self._terrain = TerrainMap.from_level(level)
         self._bumps = [s for s in level.stones if isinstance(s, Bump)]
         self._rock_specs = [s for s in level.stones if isinstance(s, Rock)]
@@ -167,68 +179,83 @@ class PhysicsBackend:
         mass, inertia = spec.mass_kg, spec.moment_of_inertia
         eps2 = spec.slip_epsilon_mps * spec.slip_epsilon_mps
         body, step = self._body, self._space.step
+        # Chipmunk's own accessors, which ``pymunk.Body``'s properties wrap: the same
+        # numbers without a Vec2d and an attribute hook per call.
+        handle = body._body
+        get_velocity, get_rotation = _chipmunk.cpBodyGetVelocity, _chipmunk.cpBodyGetRotation
+        get_angular_velocity = _chipmunk.cpBodyGetAngularVelocity
+        set_force, set_torque = _chipmunk.cpBodySetForce, _chipmunk.cpBodySetTorque
         on_bumps, touching = self._on_bumps, self._touching
         terrain = not self._terrain.empty
+        flat = self._flat_tracks
         sqrt, cos, sin = math.sqrt, math.cos, math.sin
         drive_l, drive_r = self._drive_l, self._drive_r
         mode_l, mode_r = self._modes
         contact_steps = self._contact_steps
         fx = fy = tq = 0.0
+        sums_of: Callable[..., StepSums]
+        terms: Any  # the contacts for step_sums or the tracks for flat_sums
 
         for _ in range(steps):
             w0l, w0r = drive_l.speed, drive_r.speed
             ref_l, volts_l = drive_begin(drive_l, cmd_l, motor, dt)
             ref_r, volts_r = drive_begin(drive_r, cmd_r, motor, dt)
-            vwx, vwy = body.velocity
-            w = body.angular_velocity
-            co, si = body.rotation_vector
+            vel, rot = get_velocity(handle), get_rotation(handle)
+            vwx, vwy, co, si = vel.x, vel.y, rot.x, rot.y
+            w = get_angular_velocity(handle)
             # Body-frame velocity of the centre of mass.
             vx = co * vwx + si * vwy
             vy = co * vwy - si * vwx
-            terms = self._terms(body, (co, si)) if on_bumps or terrain else self._flat
+            terms = self._terms(body, (co, si)) if on_bumps or terrain else None
+            if terms is None:
+                sums_of, terms = flat_sums, flat
+            else:
+                # Samples on their own terrain, pivots on bumps: the general sums.
+                sums_of = step_sums
             # The step is taken in the frame the body has at its end (turned by r dt).
             ct, st = cos(w * dt), sin(w * dt)
             qx, qy = ct * vx + st * vy, ct * vy - st * vx
             # Solve at the start, then relinearise at the previous solution's end
-            # (velocity and belt speeds): the body and both belts in one implicit step.
+            # (velocity and belt speeds): the body and both belts in one implicit step,
+            # until the step settles (``friction.relinearisation_gap``).
             px, py, pw, wl, wr = vx, vy, w, w0l, w0r
+            lx, ly = qx, qy  # where the conductances were taken, end-of-step frame
             for _it in range(RELINEARISATIONS + 1):
-                sums = step_sums(px, py, pw, radius * wl, radius * wr, eps2, terms, sqrt, 0.0)
-                for _pass in range(BRANCH_PASSES):
-                    # Solve on the guessed voltage branches; again on the branches the
-                    # solution lies on until they agree.
-                    row_l = belt_row(w0l, wl, volts_l, mode_l, sums.belt_left,
-                                     sums.cond_left, motor, dt)
-                    row_r = belt_row(w0r, wr, volts_r, mode_r, sums.belt_right,
-                                     sums.cond_right, motor, dt)
-                    coupled = couple(sums, (*row_l, *row_r), (w0l - wl, w0r - wr),
-                                     self._levers, radius, dt)
-                    fx, fy, tq = implicit_wrench(coupled, mass, inertia, dt, qx - px,
-                                                 qy - py, w - pw)
-                    ex, ey, ew = (qx + dt * fx / mass, qy + dt * fy / mass,
-                                  w + dt * tq / inertia)
-                    moved = (ex - px, ew - pw)
-                    end_l = belt_speed(w0l, row_l, sums.cond_left, lever_l, moved, radius, dt)
-                    end_r = belt_speed(w0r, row_r, sums.cond_right, lever_r, moved, radius, dt)
-                    used_l, used_r = mode_l, mode_r
-                    mode_l = voltage_mode(w0l, end_l, volts_l, mode_l, motor, dt)
-                    mode_r = voltage_mode(w0r, end_r, volts_r, mode_r, motor, dt)
-                    if mode_l == used_l and mode_r == used_r:
-                        break  # (a batch runs every pass; the rest would repeat this one)
-                wl, wr = end_l, end_r
+                sums = sums_of(px, py, pw, radius * wl, radius * wr, eps2, terms, sqrt, 0.0)
+                row_l = belt_row(w0l, wl, volts_l, mode_l, sums.belt_left, sums.cond_left,
+                                 motor, dt)
+                row_r = belt_row(w0r, wr, volts_r, mode_r, sums.belt_right, sums.cond_right,
+                                 motor, dt)
+                coupled = couple(sums, (*row_l, *row_r), (w0l - wl, w0r - wr), self._levers,
+                                 radius, dt)
+                fx, fy, tq = implicit_wrench(coupled, mass, inertia, dt, qx - px, qy - py,
+                                             w - pw)
+                ex, ey, ew = qx + dt * fx / mass, qy + dt * fy / mass, w + dt * tq / inertia
+                moved = (ex - px, ew - pw)
+                wl_lin, wr_lin = wl, wr
+                wl = belt_speed(w0l, row_l, sums.cond_left, lever_l, moved, radius, dt)
+                wr = belt_speed(w0r, row_r, sums.cond_right, lever_r, moved, radius, dt)
+                used_l, used_r = mode_l, mode_r
+                mode_l = voltage_mode(w0l, wl, volts_l, mode_l, motor, dt)
+                mode_r = voltage_mode(w0r, wr, volts_r, mode_r, motor, dt)
+                gap = relinearisation_gap(ex, ey, ew, lx, ly, pw) + radius * (
+                    abs(wl - wl_lin) + abs(wr - wr_lin))
                 px, py, pw = ex, ey, ew
+                lx, ly = ex, ey
+                if gap < SETTLED_MPS and mode_l == used_l and mode_r == used_r:
+                    break
             co, si = co * ct - si * st, si * ct + co * st
-            body.force = (co * fx - si * fy, si * fx + co * fy)
-            body.torque = tq
+            set_force(handle, (co * fx - si * fy, si * fx + co * fy))
+            set_torque(handle, tq)
             step(dt)
             if touching:
                 # A wall or a rock stopped part of what the friction step moved: the belts
                 # take their step again against the body's actual velocity (held there).
                 vwx, vwy = body.velocity
                 co, si = body.rotation_vector
-                sums = step_sums(co * vwx + si * vwy, co * vwy - si * vwx,
-                                 body.angular_velocity, radius * w0l, radius * w0r, eps2,
-                                 terms, sqrt, 0.0)
+                sums = sums_of(co * vwx + si * vwy, co * vwy - si * vwx,
+                               body.angular_velocity, radius * w0l, radius * w0r, eps2,
+                               terms, sqrt, 0.0)
                 used_l, used_r = mode_l, mode_r
                 row_l = belt_row(w0l, w0l, volts_l, used_l, sums.belt_left, sums.cond_left,
                                  motor, dt)
@@ -251,9 +278,25 @@ class PhysicsBackend:
         self._last_wrench = (fx, fy, tq)
 
     def state(self) -> RobotState:
-        """Return the current true state; the twist is that of the geometric centre."""
-        return robot_state(self._body, self._spec, self._steps * self.dt,
-                           WheelSpeeds(self._wl, self._wr))
+        """Return the current true state; the twist is that of the geometric centre.
+
+        The numbers of ``space.robot_state``, read through chipmunk's accessors.
+        """
+        handle, spec = self._body._body, self._spec
+        pos, vel = _chipmunk.cpBodyGetPosition(handle), _chipmunk.cpBodyGetVelocity(handle)
+        rot = _chipmunk.cpBodyGetRotation(handle)
+        vwx, vwy, co, si = vel.x, vel.y, rot.x, rot.y
+        w = _chipmunk.cpBodyGetAngularVelocity(handle)
+        return RobotState(
+            self._steps * self.dt,
+            Pose(pos.x, pos.y, _chipmunk.cpBodyGetAngle(handle)),
+            Twist(
+                co * vwx + si * vwy + w * spec.com_offset_y_m,
+                co * vwy - si * vwx - w * spec.com_offset_x_m,
+                w,
+            ),
+            WheelSpeeds(self._wl, self._wr),
+        )
 
     def rock_poses(self) -> list[Pose]:
         """Return the rocks' current poses, in the order of the level's stone list."""
@@ -278,10 +321,13 @@ class PhysicsBackend:
     def contact_terms(self) -> list[ContactTerms]:
         """The contacts the friction sums over at the body's current pose."""
         body = self._body
-        return self._terms(body, body.rotation_vector)
+        terms = self._terms(body, body.rotation_vector)
+        return list(self._flat) if terms is None else terms
 
-    def _terms(self, body: pymunk.Body, rotation: tuple[float, float]) -> list[ContactTerms]:
-        """The contacts at this pose: terrain under each sample, pivots on bumps."""
+    def _terms(
+        self, body: pymunk.Body, rotation: tuple[float, float]
+    ) -> list[ContactTerms] | None:
+        """The contacts at this pose (``None``: the flat ground's, see :func:`pose_terms`)."""
         return pose_terms(self._spec, self._layout, self._terrain, self._coefficients,
                           [self._bumps[i] for i in self._on_bumps], body.position, rotation)
 

@@ -48,10 +48,6 @@ from sandbox.world.robot import RobotSpec
 
 Num = Any
 """A float (one robot) or a float array (one value per robot of a batch)."""
-BRANCH_PASSES = 3
-"""Solves per relinearisation that look for the voltage branch (below saturation, at +V_b,
-at -V_b) the step's end lies on: each solves on the branches the previous one ended on
-[-]."""
 
 
 class MotorConstants(NamedTuple):
