@@ -62,6 +62,7 @@ nav:
   - Architecture: architecture.md
   - The physics: physics.md
   - The paper: paper.md
+  - The camera and the pose filter: vision.md
   - Reproduction: reproduction.md
   - Contributing: contributing.md
   - Changelog: changelog.md

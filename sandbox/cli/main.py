@@ -171,8 +171,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     fit.save(out)
     k = fit.camera_matrix
-    print(f"calibrated from {fit.n_views} rendered checkerboard views; "
-          f"reprojection RMS {fit.rms_px:.3f} px")
+    print(f"calibrated from {fit.n_views} rendered checkerboard views "
+          f"({fit.frames_averaged} frames averaged each); reprojection RMS {fit.rms_px:.3f} px, "
+          f"corners in {100 * fit.coverage:.0f} % of the image")
     print(f"  {'':>6} {'model':>10} {'recovered':>10}")
     for name, true, found in (
         ("fx", camera.focal_px, k[0][0]), ("fy", camera.focal_px, k[1][1]),
@@ -186,21 +187,49 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def cmd_frames(args: argparse.Namespace) -> int:
-    """``skidsteer frames``."""
-    from sandbox.sim.runner import run_level
+    """``skidsteer frames``: the camera's frames as the vision sensor saw them."""
+    import numpy as np
+
+    from controllers import make_controller
+    from sandbox.outputs.video import FrameFormat
+    from sandbox.sensing.vision.frames import FrameSink
+    from sandbox.sensing.vision.sensor import VisionSensor
+    from sandbox.sim.runner import controller_parameters
+    from sandbox.sim.simulation import Simulation
     from sandbox.world.level import load_level
 
+    fmt = FrameFormat(kind=args.format, png_level=args.png_level,
+                      jpeg_quality=args.jpeg_quality)
     path = resolve_level(args.level)
     level = load_level(path, args.set or [])
     out = Path(args.out)
-    result = run_level(level, controller=args.controller,
-                       params=parse_params(args.param or []), backend=args.backend,
-                       seed=args.seed, duration_s=args.duration, plots=False,
-                       progress=not args.quiet, level_file=str(path), frames_dir=out)
-    frames = len(list(out.glob("frame_*.png")))
-    print(f"{frames} frames ({level.sensor.camera.width_px} x {level.sensor.camera.height_px} "
-          f"px, {level.sensor.camera.fps:g} fps) and frames.csv -> {out}")
-    return 3 if result.summary.get("error") else 0
+    name = args.controller or level.controller.name
+    ctrl = make_controller(name, controller_parameters(level, name, parse_params(args.param or [])))
+    sim = Simulation(level, backend=args.backend, seed=args.seed, duration_s=args.duration)
+    # The level's own sensor when it is the camera; else a camera watching alongside.
+    watcher = None if isinstance(sim.sensor, VisionSensor) else VisionSensor(
+        level, level.sensor.camera, np.random.default_rng(sim.seed))
+    sensor = sim.sensor if isinstance(sim.sensor, VisionSensor) else watcher
+    assert sensor is not None
+    sink = FrameSink(out, fmt.kind, fmt.imwrite_params())
+    sensor.frame_listener = sink
+    obs = sim.reset()  # again, now that frames are kept: the same run as `skidsteer run`
+    if watcher is not None:
+        watcher.reset(sim.state.pose)
+        watcher.measure(sim.state, sim.backend.rock_poses())
+    ctrl.reset(level.robot, sim.rng.controller)
+    try:
+        while not sim.done:
+            obs = sim.step(ctrl.control(obs))
+            if watcher is not None:
+                watcher.measure(sim.state, sim.backend.rock_poses())
+        sensor.flush()
+    finally:
+        sink.close()
+    cam = level.sensor.camera
+    print(f"{sink.count} {fmt.kind.upper()} frames ({cam.width_px} x {cam.height_px} px, "
+          f"{cam.fps:g} fps, {sink.bytes_written / 1e6:.1f} MB) and frames.csv -> {out}")
+    return 0
 
 
 # ------------------------------------------------------------------------------ parser
@@ -301,12 +330,19 @@ def build_parser() -> argparse.ArgumentParser:
         "frames",
         help="write the overhead camera's frames of a run as PNGs with the true poses",
         description="Run a level headless and write every frame of its overhead camera as "
-        "a PNG, with frames.csv giving the true pose at each frame time (for developing "
-        "vision code).",
+        "a PNG, exactly as the vision sensor read it (noise, blur, rolling shutter, "
+        "compression), with frames.csv giving each frame's capture time k / fps, delivery "
+        "time, true pose, the estimate after it, and whether it was detected and valid.",
     )
     add_run_options(frm)
     frm.add_argument("--out", "-o", required=True, metavar="DIR", help="output folder")
     frm.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    frm.add_argument("--format", choices=("png", "jpg"), default="png",
+                     help="frame files: png (lossless, default) or jpg (about 8x smaller)")
+    frm.add_argument("--png-level", type=int, default=3, metavar="0-9",
+                     help="PNG compression level: 0 fastest/largest, 9 smallest (default 3)")
+    frm.add_argument("--jpeg-quality", type=int, default=90, metavar="1-100",
+                     help="JPEG quality (default 90)")
     frm.set_defaults(func=cmd_frames)
 
     from sandbox.cli.baseline import add_baseline_command
