@@ -323,8 +323,8 @@ class BatchPhysics:
                 moved = (ex - px, ew - pw)
                 nwl = belt_speed(w0l, row_l, sums.cond_left, p.lever_l, moved, radius, dt)
                 nwr = belt_speed(w0r, row_r, sums.cond_right, p.lever_r, moved, radius, dt)
-                nmode_l = voltage_mode(w0l, nwl, volts_l, motor, dt)
-                nmode_r = voltage_mode(w0r, nwr, volts_r, motor, dt)
+                nmode_l = voltage_mode(w0l, nwl, volts_l, mode_l, motor, dt)
+                nmode_r = voltage_mode(w0r, nwr, volts_r, mode_r, motor, dt)
                 gap = relinearisation_gap(ex, ey, ew, lx, ly, pw) + radius * (
                     abs(nwl - wl) + abs(nwr - wr))
                 settled = (gap < SETTLED_MPS) & (nmode_l == mode_l) & (nmode_r == mode_r)
@@ -365,8 +365,8 @@ class BatchPhysics:
                                               radius, dt), wr)
                 used_l = np.where(hit, mode_l, used_l)
                 used_r = np.where(hit, mode_r, used_r)
-                mode_l = np.where(hit, voltage_mode(w0l, wl, volts_l, motor, dt), mode_l)
-                mode_r = np.where(hit, voltage_mode(w0r, wr, volts_r, motor, dt), mode_r)
+                mode_l = np.where(hit, voltage_mode(w0l, wl, volts_l, mode_l, motor, dt), mode_l)
+                mode_r = np.where(hit, voltage_mode(w0r, wr, volts_r, mode_r, motor, dt), mode_r)
             drive_l, _ = drive_end(drive_l, ref_l, wl, volts_l, used_l, motor, dt, minimum,
                                    maximum)
             drive_r, _ = drive_end(drive_r, ref_r, wr, volts_r, used_r, motor, dt, minimum,

@@ -236,8 +236,8 @@ class PhysicsBackend:
                 wl = belt_speed(w0l, row_l, sums.cond_left, lever_l, moved, radius, dt)
                 wr = belt_speed(w0r, row_r, sums.cond_right, lever_r, moved, radius, dt)
                 used_l, used_r = mode_l, mode_r
-                mode_l = voltage_mode(w0l, wl, volts_l, motor, dt)
-                mode_r = voltage_mode(w0r, wr, volts_r, motor, dt)
+                mode_l = voltage_mode(w0l, wl, volts_l, mode_l, motor, dt)
+                mode_r = voltage_mode(w0r, wr, volts_r, mode_r, motor, dt)
                 gap = relinearisation_gap(ex, ey, ew, lx, ly, pw) + radius * (
                     abs(wl - wl_lin) + abs(wr - wr_lin))
                 px, py, pw = ex, ey, ew
@@ -263,8 +263,8 @@ class PhysicsBackend:
                                  sums.cond_right, motor, dt)
                 wl = belt_speed(w0l, row_l, sums.cond_left, lever_l, (0.0, 0.0), radius, dt)
                 wr = belt_speed(w0r, row_r, sums.cond_right, lever_r, (0.0, 0.0), radius, dt)
-                mode_l = voltage_mode(w0l, wl, volts_l, motor, dt)
-                mode_r = voltage_mode(w0r, wr, volts_r, motor, dt)
+                mode_l = voltage_mode(w0l, wl, volts_l, mode_l, motor, dt)
+                mode_r = voltage_mode(w0r, wr, volts_r, mode_r, motor, dt)
             drive_l, _ = drive_end(drive_l, ref_l, wl, volts_l, used_l, motor, dt, min, max)
             drive_r, _ = drive_end(drive_r, ref_r, wr, volts_r, used_r, motor, dt, min, max)
             if touching:
