@@ -3,6 +3,8 @@
 The package is split by concept (``docs/physics.md`` explains each):
 
 - ``friction``: the per-contact friction law and the linearly implicit step;
+- ``motors``: each track's DC motor, gearbox and voltage speed loop, and the belts' part
+  of the implicit step;
 - ``contacts``: the track sample points, their loads and per-contact coefficients;
 - ``bumps``: how a track rides on a bump (lift, load shift, jolt);
 - ``space``: the pymunk space, the robot's body, walls, rocks and bump sensors;
@@ -22,10 +24,15 @@ from sandbox.backends.physics.bumps import (
 from sandbox.backends.physics.contacts import Layout, contact_terms, robot_coefficients
 from sandbox.backends.physics.friction import (
     RELINEARISATIONS,
+    SETTLED_MPS,
     ContactTerms,
+    FlatTrack,
     StepSums,
     contact_friction,
+    flat_sums,
+    flat_tracks,
     implicit_wrench,
+    relinearisation_gap,
     rolling_resistance,
     step_sums,
 )
@@ -55,8 +62,10 @@ __all__ = [
     "COLLISION_SLOP_M",
     "COLLISION_WALL",
     "RELINEARISATIONS",
+    "SETTLED_MPS",
     "WALL_THICKNESS_M",
     "ContactTerms",
+    "FlatTrack",
     "Layout",
     "PhysicsBackend",
     "Pivot",
@@ -70,10 +79,13 @@ __all__ = [
     "bumps_under_tracks",
     "contact_friction",
     "contact_terms",
+    "flat_sums",
+    "flat_tracks",
     "implicit_wrench",
     "new_space",
     "non_robot_shape",
     "pose_terms",
+    "relinearisation_gap",
     "robot_coefficients",
     "robot_state",
     "rock_poses",

@@ -42,10 +42,20 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 RELINEARISATIONS = 2
-"""Times each step is solved again with the conductances taken at the previous solution's
-end velocity [-]. Each one brings the step closer to the backward Euler step of the
-unfrozen law, which lets a contact start to slide within the step
+"""Times each step is at most solved again with the conductances taken at the previous
+solution's end velocity [-]. Each one brings the step closer to the backward Euler step of
+the unfrozen law, which lets a contact start to slide within the step
 (``docs/physics.md``, "The implicit step")."""
+
+SETTLED_MPS = 1e-6
+"""A step stops relinearising once its end velocity lies this close to the velocity its
+conductances were taken at (:func:`relinearisation_gap`) [m/s]: solving again would
+change the conductances by less than a part in 200 of the smallest slip scale v_eps
+(0.2 mm/s), so it would not move the result. In a steady turn this skips most solves."""
+
+GAP_LEVER_M = 0.05
+"""The lever that turns a yaw-rate difference into a contact's velocity difference in
+:func:`relinearisation_gap`: half the track's contact length [m]."""
 
 Num = Any
 """A float (one robot) or a float array (one value per robot of a batch): the same code
@@ -134,6 +144,10 @@ class StepSums(NamedTuple):
         krr: K_22 = sum C_x b^2 + C_y a^2 [N m s].
         belt_left: longitudinal friction the ground puts on the left belt [N].
         belt_right: the same for the right belt [N].
+        cond_left: d(belt_left)/d(slip) = sum C_x of the left belt's contacts, without
+            rolling resistance [N s/m] (the motors' linearised load,
+            ``sandbox.backends.physics.motors``).
+        cond_right: the same for the right belt [N s/m].
     """
 
     fx: Num
@@ -146,6 +160,8 @@ class StepSums(NamedTuple):
     krr: Num
     belt_left: Num
     belt_right: Num
+    cond_left: Num
+    cond_right: Num
 
 
 def step_sums(
@@ -175,7 +191,7 @@ def step_sums(
     Returns:
         The sums (:class:`StepSums`).
     """
-    fx = fy = tq = kxx = kyy = kxr = kyr = krr = bl = br = zero
+    fx = fy = tq = kxx = kyy = kxr = kyr = krr = bl = br = gl = gr = zero
     for a, b, side, nmx, nmy, nfr, px, py in contacts:
         ux = vx - w * b
         uy = vy + w * a
@@ -190,6 +206,12 @@ def step_sums(
         fx = fx + fkx
         fy = fy + fky
         tq = tq + (a * fky - b * fkx)
+        if side == 0:
+            bl = bl + belt
+            gl = gl + cx
+        else:
+            br = br + belt
+            gr = gr + cx
         cx = cx + cr
         kxx = kxx + cx
         kyy = kyy + cy
@@ -198,11 +220,133 @@ def step_sums(
         kxr = kxr + cxb
         kyr = kyr + cya
         krr = krr + (cxb * b + cya * a)
+    return StepSums(fx, fy, tq, kxx, kyy, kxr, kyr, krr, bl, br, gl, gr)
+
+
+class FlatTrack(NamedTuple):
+    """One track's flat-ground samples, grouped for :func:`flat_sums` (floats or arrays).
+
+    On flat ground every sample of a track lies on the track's line (the same b), carries
+    no push and shares the robot's coefficients, so the sums factor: the along-track slip
+    and the rolling resistance are the track's, and only the cross slip v_y + r a_k and
+    the friction ellipse's 1 / rho_k differ from sample to sample.
+
+    Attributes:
+        side: 0 for the left track, 1 for the right.
+        b: the track line's y from the centre of mass [m].
+        n_roll: sum of load times rolling resistance over the samples [N].
+        samples: per sample (a_k, N_k mu_long, N_k mu_lat, N_k mu_lat a_k,
+            N_k mu_lat a_k^2) [m, N, N, N m, N m^2].
+    """
+
+    side: int
+    b: Num
+    n_roll: Num
+    samples: tuple[tuple[Num, Num, Num, Num, Num], ...]
+
+
+def flat_tracks(contacts: Sequence[ContactTerms]) -> tuple[FlatTrack, ...]:
+    """Group flat-ground contacts by track for :func:`flat_sums`.
+
+    Args:
+        contacts: every sample of both tracks, without pivots or pushes (as
+            ``contacts.contact_terms`` builds them with no bumps).
+    """
+    tracks = []
+    for side in (0, 1):
+        own = [c for c in contacts if c.side == side]
+        if not own:
+            continue
+        n_roll = own[0].n_roll
+        for c in own[1:]:
+            n_roll = n_roll + c.n_roll
+        samples = tuple(
+            (c.a, c.n_mu_long, c.n_mu_lat, c.n_mu_lat * c.a, c.n_mu_lat * c.a * c.a)
+            for c in own
+        )
+        tracks.append(FlatTrack(side, own[0].b, n_roll, samples))
+    return tuple(tracks)
+
+
+def flat_sums(
+    vx: Num,
+    vy: Num,
+    w: Num,
+    v_left: Num,
+    v_right: Num,
+    eps2: Num,
+    tracks: Sequence[FlatTrack],
+    sqrt: Callable[[Num], Num],
+    zero: Num,
+) -> StepSums:
+    """:func:`step_sums` for flat ground, factored by track (the same law, fewer operations).
+
+    Per track with line b and belt V: u_x = v_x - r b and s_x = u_x - V are the track's,
+    and with g_k = 1 / sqrt(s_x^2 + (v_y + r a_k)^2 + v_eps^2) the sums are
+    X = sum N_k mu_long g_k, Y = sum N_k mu_lat g_k, Y_a = sum N_k mu_lat a_k g_k and
+    Y_aa = sum N_k mu_lat a_k^2 g_k; with C_r = f_r N / sqrt(u_x^2 + v_eps^2):
+    f_x = -X s_x - C_r u_x, f_y = -(v_y Y + r Y_a), torque -(v_y Y_a + r Y_aa) - b f_x,
+    K_00 = X + C_r, K_11 = Y, -K_02 = (X + C_r) b, K_12 = Y_a, K_22 = (X + C_r) b^2 + Y_aa.
+
+    Args:
+        vx: body-frame velocity of the centre of mass along x [m/s].
+        vy: the same along y [m/s].
+        w: yaw rate [rad/s].
+        v_left: left belt speed R W_l [m/s].
+        v_right: right belt speed R W_r [m/s].
+        eps2: v_eps^2 [m^2/s^2].
+        tracks: the grouped contacts (:func:`flat_tracks`).
+        sqrt: ``math.sqrt`` for floats, ``numpy.sqrt`` for arrays.
+        zero: 0.0, or an array of zeros, to start the sums.
+
+    Returns:
+        The sums (:class:`StepSums`), equal to :func:`step_sums` up to rounding.
+    """
+    fx = fy = tq = kxx = kyy = kxr = kyr = krr = zero
+    bl = br = gl = gr = zero
+    for side, b, n_roll, samples in tracks:
+        ux = vx - w * b
+        sx = ux - (v_left if side == 0 else v_right)
+        base = sx * sx + eps2
+        x_sum = y_sum = ya_sum = yaa_sum = zero
+        for a, nmx, nmy, nmya, nmyaa in samples:
+            uy = vy + w * a
+            g = 1.0 / sqrt(base + uy * uy)
+            x_sum = x_sum + nmx * g
+            y_sum = y_sum + nmy * g
+            ya_sum = ya_sum + nmya * g
+            yaa_sum = yaa_sum + nmyaa * g
+        cr = n_roll / sqrt(ux * ux + eps2)
+        belt = x_sum * sx
+        ftx = -belt - cr * ux
+        fx = fx + ftx
+        fy = fy - (vy * y_sum + w * ya_sum)
+        tq = tq - ((vy * ya_sum + w * yaa_sum) + b * ftx)
+        cx = x_sum + cr
+        cxb = cx * b
+        kxx = kxx + cx
+        kyy = kyy + y_sum
+        kxr = kxr + cxb
+        kyr = kyr + ya_sum
+        krr = krr + (cxb * b + yaa_sum)
         if side == 0:
-            bl = bl + belt
+            bl, gl = belt, x_sum
         else:
-            br = br + belt
-    return StepSums(fx, fy, tq, kxx, kyy, kxr, kyr, krr, bl, br)
+            br, gr = belt, x_sum
+    return StepSums(fx, fy, tq, kxx, kyy, kxr, kyr, krr, bl, br, gl, gr)
+
+
+def relinearisation_gap(ex: Num, ey: Num, ew: Num, px: Num, py: Num, pw: Num) -> Num:
+    """How far the end velocity e lies from the velocity p the conductances were taken at.
+
+    |e_x - p_x| + |e_y - p_y| + ``GAP_LEVER_M`` |e_r - p_r| [m/s], an upper bound of the
+    change of a contact's velocity at the track's reach: below ``SETTLED_MPS`` the step
+    is settled and is not solved again.
+
+    >>> relinearisation_gap(0.1, 0.0, 1.0, 0.1, 0.0, 0.9) < 0.0051
+    True
+    """
+    return abs(ex - px) + abs(ey - py) + GAP_LEVER_M * abs(ew - pw)
 
 
 def implicit_wrench(
