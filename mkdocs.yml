@@ -64,6 +64,7 @@ nav:
   - The paper: paper.md
   - The camera and the pose filter: vision.md
   - Reproduction: reproduction.md
+  - Leaderboard: leaderboard.md
   - Contributing: contributing.md
   - Changelog: changelog.md
   - API reference:

@@ -94,6 +94,32 @@ class RunLog:
         self._csv: IO[str] | None = None
         self._csv_path: Path | None = None
         self._csv_writer: Any = None
+        self._extra_names: tuple[str, ...] = ()
+
+    @property
+    def width(self) -> int:
+        """Values per row: ``COLUMNS`` and the controller's extra columns."""
+        return len(COLUMNS) + len(self._extra_names)
+
+    @property
+    def extra_names(self) -> tuple[str, ...]:
+        """The names of the controller's extra columns (after ``COLUMNS``, before ``driver``)."""
+        return self._extra_names
+
+    def set_extra_columns(self, names: Sequence[str]) -> None:
+        """Declare a controller's extra columns; only while the log has no row."""
+        if len(self):
+            raise ValueError("extra log columns are declared before the first row")
+        self._extra_names = tuple(names)
+
+    def append_extras(self, values: Sequence[float]) -> None:
+        """Set the extra columns of the row appended last (NaN until this is called)."""
+        if len(values) != len(self._extra_names):
+            raise ValueError(
+                f"expected {len(self._extra_names)} extra log values, got {len(values)}"
+            )
+        row, code = self._buffer[-1]
+        self._buffer[-1] = ((*row[: len(COLUMNS)], *(float(v) for v in values)), code)
 
     def clear(self) -> None:
         """Drop every row (a memory map taken before stays valid: it keeps its own file)."""
@@ -119,9 +145,11 @@ class RunLog:
         except ValueError:
             code = len(self._driver_names)
             self._driver_names.append(driver)
-        self._buffer.append((row, code))
-        if len(self._buffer) >= self.chunk_rows:
+        if len(self._buffer) >= self.chunk_rows:  # before: the last row stays buffered
             self._flush()
+        if self._extra_names:
+            row = (*row, *(float("nan"),) * len(self._extra_names))
+        self._buffer.append((row, code))
 
     def __len__(self) -> int:
         return self._spilled + len(self._buffer)
@@ -159,20 +187,20 @@ class RunLog:
             self._buffer.clear()
 
     def array(self) -> NDArray[np.float64]:
-        """The rows as an (n, len(COLUMNS)) array (a read-only memory map for long logs)."""
+        """The rows as an (n, width) array (a read-only memory map for long logs)."""
         if not len(self):
-            return np.zeros((0, len(COLUMNS)))
+            return np.zeros((0, self.width))
         if self._spill is None:
             return np.asarray(self._rows, dtype=np.float64)
         self._flush()
         assert self._spill is not None
         return np.memmap(self._spill, dtype=np.float64, mode="r",
-                         shape=(self._spilled, len(COLUMNS)))
+                         shape=(self._spilled, self.width))
 
     def columns(self) -> dict[str, NDArray[np.float64]]:
         """Each column by name."""
         data = self.array()
-        return {name: data[:, i] for i, name in enumerate(COLUMN_NAMES)}
+        return {name: data[:, i] for i, name in enumerate((*COLUMN_NAMES, *self._extra_names))}
 
     def stream_csv(self, path: Path) -> None:
         """Write the log to ``path`` as it grows: the rows so far now, then each chunk.
@@ -189,7 +217,7 @@ class RunLog:
         self._csv_path = path
         self._csv = path.open("w", newline="", encoding="utf-8")
         self._csv_writer = csv.writer(self._csv)
-        self._csv_writer.writerow([*COLUMN_NAMES, "driver"])
+        self._csv_writer.writerow([*COLUMN_NAMES, *self._extra_names, "driver"])
 
     def _write_rows(self, writer: Any, rows: Iterable[Sequence[float]], first: int) -> None:
         names, spilled = self._driver_names, self._spilled
@@ -202,7 +230,7 @@ class RunLog:
         """Every spilled row (in chunks), then (``upto_buffer``) the buffered ones."""
         if self._spill is not None and self._spilled:
             data = np.memmap(self._spill, dtype=np.float64, mode="r",
-                             shape=(self._spilled, len(COLUMNS)))
+                             shape=(self._spilled, self.width))
             for first in range(0, self._spilled, self.chunk_rows):
                 chunk = data[first:first + self.chunk_rows].tolist()
                 self._write_rows(writer, chunk, first)
@@ -223,7 +251,7 @@ class RunLog:
             return
         with path.open("w", newline="", encoding="utf-8") as handle:
             writer = csv.writer(handle)
-            writer.writerow([*COLUMN_NAMES, "driver"])
+            writer.writerow([*COLUMN_NAMES, *self._extra_names, "driver"])
             self._write_all(writer)
 
     def close(self) -> None:
