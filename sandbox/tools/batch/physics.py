@@ -39,7 +39,7 @@ from sandbox.backends.physics import (
     robot_coefficients,
     robot_state,
 )
-from sandbox.tools.batch.friction import Constants, batch_wrench
+from sandbox.tools.batch.friction import Constants, Drives, batch_step
 from sandbox.tools.batch.world import CLEARANCE_M, World
 from sandbox.world.errors import LevelError
 from sandbox.world.level import Level
@@ -103,6 +103,7 @@ class BatchPhysics:
         self._snap = np.zeros((self.n, 6))
         self._wl = np.zeros(self.n)
         self._wr = np.zeros(self.n)
+        self._drives = Drives(self.n)
         self._robot_steps = np.zeros(self.n, dtype=np.int64)
         self._contact_steps = np.zeros(self.n, dtype=np.int64)
         self.vectorized = self.n >= VECTOR_MIN_ROBOTS if vectorize is None else vectorize
@@ -159,6 +160,7 @@ class BatchPhysics:
         self._obstacles = _Obstacles(self._worlds)
         self._wl[:] = 0.0
         self._wr[:] = 0.0
+        self._drives = Drives(self.n)
         self._robot_steps[:] = 0
         self._contact_steps[:] = 0
         self._refresh()
@@ -191,6 +193,7 @@ class BatchPhysics:
         if level is not old.level:
             self._obstacles = _Obstacles(self._worlds)
         self._wl[i] = self._wr[i] = 0.0
+        self._drives.zero(i)
         self._robot_steps[i] = 0
         self._contact_steps[i] = 0
         self._refresh()
@@ -255,7 +258,6 @@ class BatchPhysics:
         self._place(steps)
 
         n, dt = self.n, self.dt
-        lag = k["lag"]
         worlds = self._worlds
         inside = [i for i in range(n) if worlds[i].inside]
         bodies = [worlds[i].body for i in inside]
@@ -268,13 +270,11 @@ class BatchPhysics:
         out_buf = pmb.Buffer()
         out_buf.set_float_buf(out)
         snap = self._snap
-        wl, wr = self._wl, self._wr
+        drives = self._drives
         contact_steps = self._contact_steps
         own_terms = self._own_terms
 
         for _ in range(steps):
-            wl = wl + lag * (cmd_l - wl)
-            wr = wr + lag * (cmd_r - wr)
             if len(free):
                 read.clear()
                 pmb.get_space_bodies(shared, _READ, read)
@@ -284,7 +284,7 @@ class BatchPhysics:
                 bvx, bvy = body.velocity
                 snap[i] = (body.angle, bx, by, bvx, bvy, body.angular_velocity)
             own = sorted({*terrain, *(i for i in inside if worlds[i].on_bumps)})
-            fx, fy, tq = batch_wrench(k, snap, wl, wr, dt, own, own_terms)
+            fx, fy, tq, finish = batch_step(k, snap, drives, cmd_l, cmd_r, dt, own, own_terms)
             for i, body in zip(inside, bodies, strict=True):
                 body.force = (float(fx[i]), float(fy[i]))
                 body.torque = float(tq[i])
@@ -294,12 +294,18 @@ class BatchPhysics:
                 out[:, 2] = tq[free]
                 pmb.set_space_bodies(shared, _WRITE, out_buf)
                 shared.step(dt)
+            touched = {}
             for i, world_step in zip(inside, world_steps, strict=True):
                 world_step(dt)
                 if worlds[i].touching:
                     contact_steps[i] += 1
+                    body = worlds[i].body
+                    bvx, bvy = body.velocity
+                    touched[i] = np.array((body.angle, 0.0, 0.0, bvx, bvy,
+                                           body.angular_velocity))
+            finish(touched)
 
-        self._wl, self._wr = wl, wr
+        self._wl, self._wr = drives.left.speed.copy(), drives.right.speed.copy()
         self._steps += steps
         self._robot_steps += steps
         self._refresh()
