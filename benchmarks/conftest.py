@@ -46,16 +46,22 @@ def pytest_terminal_summary(terminalreporter: Any) -> None:
         terminalreporter.section("whole 60 s runs against 30,000 bare pymunk steps")
         for name, (ratio, worst, final) in WHOLE_RUNS.items():
             verdict = "met" if ratio <= 0.5 else "MISSED"
-            write(f"{name}: {ratio:.2f} x bare (goal <= 0.5: {verdict}); gap to the "
-                  f"converged physics: max {1e3 * worst:.2f} mm, final {1e3 * final:.2f} mm")
+            write(
+                f"{name}: {ratio:.2f} x bare (goal <= 0.5: {verdict}); gap to the "
+                f"converged physics: max {1e3 * worst:.2f} mm, final {1e3 * final:.2f} mm"
+            )
     if not RESULTS:
         return
     terminalreporter.section("physics steps per second (medians)")
     for name, rate in RESULTS.items():
         write(f"{name:>12}: {rate:12,.0f} steps/s")
     runs = [name for name in RESULTS if name.startswith("run ")]
-    pairs = [("bare", "advance"), ("bare", "runner"), ("bare, alt.", "advance, alt."),
-             *((f"bare ({name[4:]})", name) for name in runs)]
+    pairs = [
+        ("bare", "advance"),
+        ("bare", "runner"),
+        ("bare, alt.", "advance, alt."),
+        *((f"bare ({name[4:]})", name) for name in runs),
+    ]
     for bare, name in pairs:
         if bare in RESULTS and name in RESULTS:
             write(f"{name} step cost / {bare} step cost: {RESULTS[bare] / RESULTS[name]:.2f}")

@@ -48,8 +48,7 @@ def table(level: str = "paper-circle") -> dict[str, object]:
                 "position_mm": 1e3 * math.hypot(x - ref[0], y - ref[1]),
                 "heading_deg": math.degrees(abs(th - ref[2])),
             }
-    return {"level": level, "duration_s": DURATION_S, "reference": list(REFERENCE),
-            "cells": cells}
+    return {"level": level, "duration_s": DURATION_S, "reference": list(REFERENCE), "cells": cells}
 
 
 def markdown(data: dict[str, object]) -> str:

@@ -50,9 +50,17 @@ def count(*args: str) -> int:
         script = Path(tmp) / "case.py"
         script.write_text(CASE)
         proc = subprocess.run(
-            ["valgrind", "--tool=callgrind", f"--callgrind-out-file={tmp}/out",
-             sys.executable, str(script), *args],
-            capture_output=True, text=True, check=True,
+            [
+                "valgrind",
+                "--tool=callgrind",
+                f"--callgrind-out-file={tmp}/out",
+                sys.executable,
+                str(script),
+                *args,
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
         )
     found = re.search(r"Collected : (\d+)", proc.stderr)
     assert found, proc.stderr
@@ -65,8 +73,10 @@ def main() -> None:
     empty = count("none", level)
     bare = (count("bare", level) - empty) / STEPS
     run = (count("run", level, controller) - empty) / STEPS
-    print(f"{level} {controller}: bare {bare:,.0f} instructions/step, run {run:,.0f} "
-          f"instructions/step, ratio {run / bare:.2f} (goal <= 2.4)")
+    print(
+        f"{level} {controller}: bare {bare:,.0f} instructions/step, run {run:,.0f} "
+        f"instructions/step, ratio {run / bare:.2f} (goal <= 2.4)"
+    )
 
 
 if __name__ == "__main__":

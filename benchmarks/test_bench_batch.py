@@ -64,10 +64,13 @@ def test_batch_throughput(benchmark: pytest.FixtureRequest, name: str) -> None:
         worst = max(worst, math.hypot(pose.x - poses[i, 0], pose.y - poses[i, 1]))
     single_rate = ROBOTS * CONTROL_STEPS * 10 / (time.perf_counter() - start)
     benchmark.extra_info.update(  # type: ignore[attr-defined]
-        robot_steps_per_s=rate, single_robot_steps_per_s=single_rate, max_deviation_m=worst)
+        robot_steps_per_s=rate, single_robot_steps_per_s=single_rate, max_deviation_m=worst
+    )
     verdict = "met" if rate >= GOAL else "MISSED"
     benchmark.extra_info["goal_met"] = rate >= GOAL  # type: ignore[attr-defined]
-    print(f"\n{name}: {ROBOTS} robots, {rate:,.0f} robot-steps/s in the batch "
-          f"({single_rate:,.0f} one robot at a time; goal {GOAL:,} {verdict}); "
-          f"max deviation {worst:.3g} m")
+    print(
+        f"\n{name}: {ROBOTS} robots, {rate:,.0f} robot-steps/s in the batch "
+        f"({single_rate:,.0f} one robot at a time; goal {GOAL:,} {verdict}); "
+        f"max deviation {worst:.3g} m"
+    )
     assert worst < 1e-9  # correctness, not speed: the batch must match single runs

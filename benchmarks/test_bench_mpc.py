@@ -42,8 +42,7 @@ class Recorder(Mpc):
 @pytest.fixture(scope="module")
 def observations() -> list[Observation]:
     rec = Recorder()
-    run_level(load_level(LEVEL), controller=rec, backend="kinematic", duration_s=20.0,
-              plots=False)
+    run_level(load_level(LEVEL), controller=rec, backend="kinematic", duration_s=20.0, plots=False)
     return rec.seen
 
 
@@ -90,6 +89,5 @@ def test_mpc_solve(benchmark: Any, observations: list[Observation]) -> None:
 
 def test_mpc_control_step(benchmark: Any, observations: list[Observation]) -> None:
     ctrl, feed = _replay(observations)
-    benchmark.pedantic(lambda: ctrl.control(next(feed)), rounds=len(observations),
-                       iterations=1)
+    benchmark.pedantic(lambda: ctrl.control(next(feed)), rounds=len(observations), iterations=1)
     _report(benchmark, "whole control step")

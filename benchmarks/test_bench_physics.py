@@ -188,8 +188,12 @@ def converged_gap(level: Any, controller: str) -> tuple[float, float]:
 @pytest.mark.parametrize("level_name", ["paper-circle", "paper-circle-stones"])
 @pytest.mark.parametrize("controller", ["smc1", "icr-smc"])
 def test_whole_run(
-    benchmark: Any, backend: PhysicsBackend, results: dict[str, float], controller: str,
-    level_name: str, whole_runs: dict[str, tuple[float, float, float]],
+    benchmark: Any,
+    backend: PhysicsBackend,
+    results: dict[str, float],
+    controller: str,
+    level_name: str,
+    whole_runs: dict[str, tuple[float, float, float]],
 ) -> None:
     """A real headless run of the level (60 s), the controller at 50 Hz, the reference,
     the log, the summary; no files (those are written once, after).
@@ -224,8 +228,11 @@ def test_whole_run(
     run = statistics.median(times["run"][1:])
     worst, final = converged_gap(level, controller)
     benchmark.extra_info.update(
-        bare_steps_per_s=30000 / bare, run_steps_per_s=steps[0] / run, ratio=run / bare,
-        max_gap_to_converged_m=worst, final_gap_to_converged_m=final,
+        bare_steps_per_s=30000 / bare,
+        run_steps_per_s=steps[0] / run,
+        ratio=run / bare,
+        max_gap_to_converged_m=worst,
+        final_gap_to_converged_m=final,
     )
     results[f"bare ({level_name} {controller})"] = 30000 / bare
     results[f"run {level_name} {controller}"] = steps[0] / run

@@ -53,8 +53,9 @@ ROUNDS = 900
 def app(request: Any) -> Iterator[PlayApp]:
     """The spline level with rocks (one movable), 1280 x 800, its trail filled."""
     level = load_level(LEVELS / "spline-rocks.toml", ["timing.duration_s=60"])
-    session = Session(PlaySetup(level=level, controller=level.controller.name,
-                                backend=request.param))
+    session = Session(
+        PlaySetup(level=level, controller=level.controller.name, backend=request.param)
+    )
     play = PlayApp(session, clock=FixedClock(1.0 / FPS), size=(1280, 800))
     play.run(12 * FPS)  # 12 s: the trail is full
     yield play
@@ -102,8 +103,7 @@ def loaded_app(request: Any) -> Iterator[PlayApp]:
     """The spline level with rocks, or the vision level (camera inset on), physics
     backend, in a window for a 1280 x 720 screen, its trail filled."""
     level = load_level(LEVELS / f"{request.param}.toml", ["timing.duration_s=60"])
-    session = Session(PlaySetup(level=level, controller=level.controller.name,
-                                backend="physics"))
+    session = Session(PlaySetup(level=level, controller=level.controller.name, backend="physics"))
     play = PlayApp(session, clock=FixedClock(1.0 / FPS), size=(1200, 610))
     play.run(12 * FPS)  # 12 s: the trail is full
     yield play
@@ -122,8 +122,10 @@ def test_frame_under_load(benchmark: Any, loaded_app: PlayApp, busy: list[Any]) 
     benchmark.extra_info["max_ms"] = 1e3 * float(data.max())
     benchmark.extra_info["goal_p99_ms"] = 1e3 * LOADED_P99_GOAL_S
     benchmark.extra_info["goal_met"] = p99 <= LOADED_P99_GOAL_S
-    print(f"\n{level} under load ({benchmark.extra_info['driver']}): median "
-          f"{benchmark.extra_info['median_ms']:.2f} ms, p99 {1e3 * p99:.2f} ms "
-          f"(goal <= {1e3 * LOADED_P99_GOAL_S:.0f} ms: "
-          f"{'met' if p99 <= LOADED_P99_GOAL_S else 'MISSED'})")
+    print(
+        f"\n{level} under load ({benchmark.extra_info['driver']}): median "
+        f"{benchmark.extra_info['median_ms']:.2f} ms, p99 {1e3 * p99:.2f} ms "
+        f"(goal <= {1e3 * LOADED_P99_GOAL_S:.0f} ms: "
+        f"{'met' if p99 <= LOADED_P99_GOAL_S else 'MISSED'})"
+    )
     assert all(proc.poll() is None for proc in busy)  # the load was there throughout

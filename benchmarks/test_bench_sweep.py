@@ -26,9 +26,16 @@ GOAL = 1.8
 
 
 def sweep(workers: int, batch: int = 0, runs: int = RUNS) -> float:
-    config = SweepConfig(level_file=LEVEL, controller="smc1", seeds=runs, backend="physics",
-                         duration_s=DURATION_S, workers=workers, batch=batch,
-                         randomize={"start_xy_m": 0.02, "mu_scale": 0.1})
+    config = SweepConfig(
+        level_file=LEVEL,
+        controller="smc1",
+        seeds=runs,
+        backend="physics",
+        duration_s=DURATION_S,
+        workers=workers,
+        batch=batch,
+        randomize={"start_xy_m": 0.02, "mu_scale": 0.1},
+    )
     start = time.perf_counter()
     result = run_sweep(config)
     wall = time.perf_counter() - start
@@ -44,11 +51,18 @@ def test_sweep_scales_to_two_workers(benchmark: pytest.FixtureRequest) -> None:
     ratio = one / two
     steps = RUNS * DURATION_S * 500
     benchmark.extra_info.update(  # type: ignore[attr-defined]
-        runs=RUNS, one_worker_s=one, two_workers_s=two, speedup=ratio,
-        physics_steps_per_s_one=steps / one, physics_steps_per_s_two=steps / two)
-    print(f"\nsweep of {RUNS} x {DURATION_S:g} s physics runs: 1 worker {one:.2f} s, "
-          f"2 workers {two:.2f} s, speedup {ratio:.2f}x (goal {GOAL}x: "
-          f"{'met' if ratio >= GOAL else 'MISSED'})")
+        runs=RUNS,
+        one_worker_s=one,
+        two_workers_s=two,
+        speedup=ratio,
+        physics_steps_per_s_one=steps / one,
+        physics_steps_per_s_two=steps / two,
+    )
+    print(
+        f"\nsweep of {RUNS} x {DURATION_S:g} s physics runs: 1 worker {one:.2f} s, "
+        f"2 workers {two:.2f} s, speedup {ratio:.2f}x (goal {GOAL}x: "
+        f"{'met' if ratio >= GOAL else 'MISSED'})"
+    )
     benchmark.extra_info["goal_met"] = ratio >= GOAL  # type: ignore[attr-defined]
 
 
@@ -57,7 +71,12 @@ def test_batched_sweep_on_one_worker(benchmark: pytest.FixtureRequest) -> None:
     runs = 32
     plain = sweep(1, runs=runs)
     batched = benchmark.pedantic(sweep, args=(1, 32, runs), rounds=1, iterations=1)  # type: ignore[attr-defined]
-    benchmark.extra_info.update(plain_s=plain, batched_s=batched,  # type: ignore[attr-defined]
-                                speedup=plain / batched)
-    print(f"\nsweep of {runs} runs on one worker: {plain:.2f} s one at a time, "
-          f"{batched:.2f} s batched by 32, speedup {plain / batched:.2f}x")
+    benchmark.extra_info.update(
+        plain_s=plain,
+        batched_s=batched,  # type: ignore[attr-defined]
+        speedup=plain / batched,
+    )
+    print(
+        f"\nsweep of {runs} runs on one worker: {plain:.2f} s one at a time, "
+        f"{batched:.2f} s batched by 32, speedup {plain / batched:.2f}x"
+    )

@@ -124,7 +124,8 @@ def test_vector_env_throughput(benchmark: pytest.FixtureRequest) -> None:
     benchmark.extra_info.update(  # type: ignore[attr-defined]
         {f"{k} rate": v for k, v in median.items()}
         | {k: v for k, (v, _) in goals.items()}
-        | {f"{k} met": m for k, (_, m) in goals.items()})
+        | {f"{k} met": m for k, (_, m) in goals.items()}
+    )
 
     # The same numbers as separate environments: the first robots of the measured runs.
     obs_sync, _ = sync64.reset(seed=0)

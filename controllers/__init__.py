@@ -35,8 +35,7 @@ def make_controller(name: str, params: Mapping[str, Any] | None = None) -> Contr
         raise
     except Exception as exc:  # a user's constructor may raise anything
         raise PluginError(
-            f"controller {name!r}: constructing {cls.__name__} failed: "
-            f"{type(exc).__name__}: {exc}"
+            f"controller {name!r}: constructing {cls.__name__} failed: {type(exc).__name__}: {exc}"
         ) from None
 
 

@@ -188,8 +188,16 @@ class IcrAdaptive(IcrSmc):
         self._wheels = obs.wheel_speeds
         s, jac = predict(self._s, v_left, v_right, h)
         walk = h * p.icr_walk**2
-        q = np.diag([(h * p.speed_noise_mps) ** 2, (h * p.speed_noise_mps) ** 2,
-                     (h * p.yaw_noise_radps) ** 2, walk, walk, walk])
+        q = np.diag(
+            [
+                (h * p.speed_noise_mps) ** 2,
+                (h * p.speed_noise_mps) ** 2,
+                (h * p.yaw_noise_radps) ** 2,
+                walk,
+                walk,
+                walk,
+            ]
+        )
         cov = jac @ self._p @ jac.T + q
         if obs.pose_fresh:
             nu = z - s[:3]

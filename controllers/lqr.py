@@ -66,9 +66,7 @@ class Lqr:
     class Params(base.Params):
         """Bryson's-rule weights and the schedule's speed range."""
 
-        e1_max_m: float = Field(
-            0.1, gt=0, le=10.0, description="Acceptable along-track error [m]."
-        )
+        e1_max_m: float = Field(0.1, gt=0, le=10.0, description="Acceptable along-track error [m].")
         e2_max_m: float = Field(
             0.05, gt=0, le=10.0, description="Acceptable cross-track error [m]."
         )

@@ -213,18 +213,25 @@ class Mpc:
         self._order = pattern.data.astype(np.int64) - 1
         self._n_entries = len(rows)
         self._shape = pattern.shape
-        values = self._constraint_values(
-            np.tile(np.eye(3), (n, 1, 1)), np.zeros((n, 3, 2))
+        values = self._constraint_values(np.tile(np.eye(3), (n, 1, 1)), np.zeros((n, 3, 2)))
+        matrix = sparse.csc_matrix(
+            (values[self._order], pattern.indices, pattern.indptr), shape=pattern.shape
         )
-        matrix = sparse.csc_matrix((values[self._order], pattern.indices, pattern.indptr),
-                                   shape=pattern.shape)
         lower = np.full(matrix.shape[0], -1.0)
         upper = np.full(matrix.shape[0], 1.0)
         solver = osqp.OSQP()
         solver.setup(
-            sparse.triu(hess, format="csc"), np.zeros(nx + nw), matrix, lower, upper,
-            warm_starting=True, polishing=False, verbose=False, eps_abs=p.tolerance,
-            eps_rel=p.tolerance, max_iter=p.max_iter,
+            sparse.triu(hess, format="csc"),
+            np.zeros(nx + nw),
+            matrix,
+            lower,
+            upper,
+            warm_starting=True,
+            polishing=False,
+            verbose=False,
+            eps_abs=p.tolerance,
+            eps_rel=p.tolerance,
+            max_iter=p.max_iter,
         )
         self._solver = solver
         self._n, self._dt_setup = n, dt
@@ -252,19 +259,24 @@ class Mpc:
         h = p.horizon_s / n
         if self._solver is None or self._dt_setup != obs.dt:
             self._setup(n, obs.dt)
-            self._previous = np.clip(np.array(obs.wheel_speeds, dtype=np.float64),
-                                     -self._w_max, self._w_max)
+            self._previous = np.clip(
+                np.array(obs.wheel_speeds, dtype=np.float64), -self._w_max, self._w_max
+            )
         assert self._solver is not None
         ref = obs.reference
         cd, sd = math.cos(ref.theta), math.sin(ref.theta)
         dx, dy = obs.pose.x - ref.x, obs.pose.y - ref.y
-        e0 = np.array([cd * dx + sd * dy, -sd * dx + cd * dy,
-                       wrap_angle(obs.pose.theta - ref.theta)])
+        e0 = np.array(
+            [cd * dx + sd * dy, -sd * dx + cd * dy, wrap_angle(obs.pose.theta - ref.theta)]
+        )
         t = h * np.arange(n)
         ud = np.maximum(ref.u_d + ref.du_d * t, 0.0)
         half = 0.5 * self._gauge * ref.r_d
-        w_ff = np.clip(np.stack([(ud - half) / self._radius, (ud + half) / self._radius], 1),
-                       -self._w_max, self._w_max)
+        w_ff = np.clip(
+            np.stack([(ud - half) / self._radius, (ud + half) / self._radius], 1),
+            -self._w_max,
+            self._w_max,
+        )
         shifted = len(self._plan) == n
         plan = np.vstack([self._plan[1:], self._plan[-1:]]) if shifted else w_ff.copy()
         pred = self._rollout(e0, plan, ud, ref.r_d, h)
@@ -279,13 +291,13 @@ class Mpc:
         steps_l[:2] = self._previous - first
         steps_u[:2] = self._previous + first
         floor = -math.inf if p.min_surge_mps is None else 2.0 * p.min_surge_mps / self._radius
-        lower = np.concatenate([eq.ravel(), np.full(nw, -self._w_max), steps_l,
-                                np.full(n, floor)])
-        upper = np.concatenate([eq.ravel(), np.full(nw, self._w_max), steps_u,
-                                np.full(n, math.inf)])
+        lower = np.concatenate([eq.ravel(), np.full(nw, -self._w_max), steps_l, np.full(n, floor)])
+        upper = np.concatenate(
+            [eq.ravel(), np.full(nw, self._w_max), steps_u, np.full(n, math.inf)]
+        )
         lin = np.zeros(nx + nw)
         lin[nx:] = -self._rw * w_ff.ravel()
-        lin[nx:nx + 2] -= self._sw * self._previous
+        lin[nx : nx + 2] -= self._sw * self._previous
         values = self._constraint_values(a, b)
         solver = self._solver
         solver.update(q=lin, l=lower, u=upper, Ax=values[self._order])

@@ -84,9 +84,7 @@ def resolve_controller(spec: str) -> type[Any]:
         if spec in plugins:
             target = _load_entry_point(spec, plugins[spec])
         elif source.endswith(".py") or "/" in source or "\\" in source:
-            raise PluginError(
-                f"controller {spec!r}: name the class too, as {source}:ClassName"
-            )
+            raise PluginError(f"controller {spec!r}: name the class too, as {source}:ClassName")
         else:
             from sandbox.world.errors import UnknownNameError
 
@@ -188,9 +186,7 @@ def _import_source(spec: str, source: str) -> ModuleType:
         if exc.name is not None and (source == exc.name or source.startswith(exc.name + ".")):
             file = source.replace(".", "/") + ".py"
             hint = f"; did you mean {file}:{split_spec(spec)[1]}?" if Path(file).is_file() else ""
-            raise PluginError(
-                f"controller {spec!r}: no module named {exc.name!r}{hint}"
-            ) from None
+            raise PluginError(f"controller {spec!r}: no module named {exc.name!r}{hint}") from None
         raise PluginError(
             f"controller {spec!r}: importing {source!r} failed: {type(exc).__name__}: {exc}"
         ) from None
@@ -250,7 +246,8 @@ def _class_from_module(spec: str, module: ModuleType, cls_name: str) -> type[Any
         return target
     where = getattr(module, "__file__", None) or module.__name__
     classes = sorted(
-        n for n, v in vars(module).items()
+        n
+        for n, v in vars(module).items()
         if inspect.isclass(v) and getattr(v, "__module__", None) == module.__name__
     )
     close = difflib.get_close_matches(cls_name, classes, n=1, cutoff=0.5)

@@ -71,8 +71,10 @@ class SB3VecEnv(VecEnv):  # type: ignore[misc]
         done = terminated | truncated
         out: list[dict[str, Any]] = []
         for i in range(self.num_envs):
-            info: dict[str, Any] = {"position_error_m": float(infos["position_error_m"][i]),
-                                    "TimeLimit.truncated": bool(truncated[i] and not terminated[i])}
+            info: dict[str, Any] = {
+                "position_error_m": float(infos["position_error_m"][i]),
+                "TimeLimit.truncated": bool(truncated[i] and not terminated[i]),
+            }
             if done[i]:
                 info["terminal_observation"] = infos["final_obs"][i]
             out.append(info)
@@ -90,8 +92,9 @@ class SB3VecEnv(VecEnv):  # type: ignore[misc]
         """Set an attribute of the vector environment."""
         setattr(self.env, attr_name, value)
 
-    def env_method(self, method_name: str, *args: Any, indices: Any = None,
-                   **kwargs: Any) -> list[Any]:
+    def env_method(
+        self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any
+    ) -> list[Any]:
         """Call a method of the vector environment."""
         return [getattr(self.env, method_name)(*args, **kwargs)]
 
@@ -119,15 +122,20 @@ def evaluate(model: Any, norm: VecNormalize, level: str, seeds: Sequence[int]) -
         errors.append(err / steps)
         returns.append(total)
         lengths.append(steps * env.sim.control_dt)
-    return {"mean_position_error_m": float(np.mean(errors)), "return": float(np.mean(returns)),
-            "collisions": collisions, "episode_s": float(np.mean(lengths))}
+    return {
+        "mean_position_error_m": float(np.mean(errors)),
+        "return": float(np.mean(returns)),
+        "collisions": collisions,
+        "episode_s": float(np.mean(lengths)),
+    }
 
 
 class EvalCallback(BaseCallback):  # type: ignore[misc]
     """Evaluate every ``every`` steps and append a row to ``progress.csv``."""
 
-    def __init__(self, every: int, level: str, seeds: Sequence[int], out: Path,
-                 start: float) -> None:
+    def __init__(
+        self, every: int, level: str, seeds: Sequence[int], out: Path, start: float
+    ) -> None:
         super().__init__()
         self.every, self.level, self.seeds, self.out, self.start = every, level, seeds, out, start
         self.next_eval = every
@@ -142,8 +150,11 @@ class EvalCallback(BaseCallback):  # type: ignore[misc]
     def record(self) -> None:
         """Evaluate now, append the row, save the model and the normalisation."""
         norm = self.model.get_vec_normalize_env()
-        row = {"steps": self.num_timesteps, "wall_s": time.perf_counter() - self.start,
-               **evaluate(self.model, norm, self.level, self.seeds)}
+        row = {
+            "steps": self.num_timesteps,
+            "wall_s": time.perf_counter() - self.start,
+            **evaluate(self.model, norm, self.level, self.seeds),
+        }
         self.rows.append(row)
         path = self.out / "progress.csv"
         new = not path.exists()
@@ -152,9 +163,12 @@ class EvalCallback(BaseCallback):  # type: ignore[misc]
             if new:
                 writer.writeheader()
             writer.writerow(row)
-        print(f"{row['steps']:>8} steps  {row['wall_s']:7.0f} s  mean error "
-              f"{100 * row['mean_position_error_m']:6.2f} cm  return {row['return']:8.1f}  "
-              f"collisions {row['collisions']}", flush=True)
+        print(
+            f"{row['steps']:>8} steps  {row['wall_s']:7.0f} s  mean error "
+            f"{100 * row['mean_position_error_m']:6.2f} cm  return {row['return']:8.1f}  "
+            f"collisions {row['collisions']}",
+            flush=True,
+        )
         self.model.save(self.out / "model")
         norm.save(str(self.out / "vecnormalize.pkl"))
 
@@ -186,11 +200,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Train, evaluate along the way, write the curve and a summary."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=200_000, help="training steps")
-    parser.add_argument("--envs", type=int, default=1,
-                        help="robots of the vector environment (PPO's rollout is 2048 x this)")
+    parser.add_argument(
+        "--envs",
+        type=int,
+        default=1,
+        help="robots of the vector environment (PPO's rollout is 2048 x this)",
+    )
     parser.add_argument("--level", default="paper-circle")
-    parser.add_argument("--train-duration", type=float, default=10.0,
-                        help="training episode length [s] (evaluation: the level's)")
+    parser.add_argument(
+        "--train-duration",
+        type=float,
+        default=10.0,
+        help="training episode length [s] (evaluation: the level's)",
+    )
     parser.add_argument("--eval-every", type=int, default=20_000)
     parser.add_argument("--eval-seeds", type=int, default=2, help="evaluation episodes")
     parser.add_argument("--seed", type=int, default=0)
@@ -201,8 +223,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "progress.csv").unlink(missing_ok=True)
-    vec = TrackingVectorEnv(args.envs, args.level, duration_s=args.train_duration,
-                            autoreset_mode="same_step")
+    vec = TrackingVectorEnv(
+        args.envs, args.level, duration_s=args.train_duration, autoreset_mode="same_step"
+    )
     venv = VecNormalize(VecMonitor(SB3VecEnv(vec)))
     venv.seed(args.seed)
     model = PPO("MlpPolicy", venv, seed=args.seed, verbose=0)
@@ -214,15 +237,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         callback.record()
     wall = time.perf_counter() - start
     final = callback.rows[-1]
-    summary = {"steps": model.num_timesteps, "wall_s": wall, "envs": args.envs,
-               "train_duration_s": args.train_duration, **final}
+    summary = {
+        "steps": model.num_timesteps,
+        "wall_s": wall,
+        "envs": args.envs,
+        "train_duration_s": args.train_duration,
+        **final,
+    }
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     plot(callback.rows, args.out, goal_m=0.05)
-    verdict = "met" if final["mean_position_error_m"] <= 0.05 and not final["collisions"] else \
-        "MISSED"
-    print(f"done: {model.num_timesteps} steps in {wall:.0f} s; mean position error "
-          f"{100 * final['mean_position_error_m']:.2f} cm over {final['episode_s']:.0f} s "
-          f"episodes, {final['collisions']} collisions (goal <= 5 cm, none: {verdict})")
+    verdict = (
+        "met" if final["mean_position_error_m"] <= 0.05 and not final["collisions"] else "MISSED"
+    )
+    print(
+        f"done: {model.num_timesteps} steps in {wall:.0f} s; mean position error "
+        f"{100 * final['mean_position_error_m']:.2f} cm over {final['episode_s']:.0f} s "
+        f"episodes, {final['collisions']} collisions (goal <= 5 cm, none: {verdict})"
+    )
     return 0
 
 

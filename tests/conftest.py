@@ -30,6 +30,7 @@ def _user_folders_apart(tmp_path_factory: pytest.TempPathFactory) -> Any:
         else:
             os.environ[key] = value
 
+
 ROOT = Path(__file__).resolve().parent.parent
 LEVELS = ROOT / "levels"
 

@@ -138,8 +138,14 @@ def test_lqr_schedule_is_stabilising_and_interpolates() -> None:
 def test_mpc_respects_wheel_speed_and_acceleration_limits_along_a_run() -> None:
     level = load_level(LEVELS / "paper-line-large-error.toml")
     accel = 20.0
-    result = run_level(level, controller="mpc", params={"max_wheel_accel_radps2": accel},
-                       backend="kinematic", duration_s=8.0, plots=False)
+    result = run_level(
+        level,
+        controller="mpc",
+        params={"max_wheel_accel_radps2": accel},
+        backend="kinematic",
+        duration_s=8.0,
+        plots=False,
+    )
     c = result.sim.log.columns()
     dt = result.sim.control_dt
     for side in ("wl_cmd", "wr_cmd"):
@@ -157,7 +163,7 @@ def test_ekf_prediction_jacobian_matches_finite_differences() -> None:
     for j in range(6):
         ds = np.zeros(6)
         ds[j] = eps
-        column = (predict(s + ds, 0.09, 0.13, 0.02)[0] - predict(s - ds, 0.09, 0.13, 0.02)[0])
+        column = predict(s + ds, 0.09, 0.13, 0.02)[0] - predict(s - ds, 0.09, 0.13, 0.02)[0]
         assert np.allclose(jac[:, j], column / (2 * eps), atol=1e-8)
     # and the prediction is eq. (4): r = (V_r - V_l) / (y_l - y_r)
     assert out[2] - s[2] == pytest.approx(0.02 * 0.04 / 0.118)
@@ -167,12 +173,14 @@ def test_icr_adaptive_finds_the_kinematic_backends_icrs(tmp_path: Path) -> None:
     """On the kinematic backend eq. (4) is the truth, with ICRs the level sets; starting
     12 mm off (within the band), the filter must find them and log them with variances."""
     truth = {"y_icr_left_m": 0.062, "y_icr_right_m": -0.055, "x_icr_v_m": 0.02}
-    level = load_level(LEVELS / "figure-eight.toml",
-                       [f"kinematic.{k}={v}" for k, v in truth.items()])
+    level = load_level(
+        LEVELS / "figure-eight.toml", [f"kinematic.{k}={v}" for k, v in truth.items()]
+    )
     start = {"y_icr_left_m": 0.05, "y_icr_right_m": -0.066, "x_icr_v_m": 0.008}
     ctrl = make_controller("icr-adaptive", start)
-    result = run_level(level, controller=ctrl, backend="kinematic", duration_s=30.0,
-                       out_dir=tmp_path)
+    result = run_level(
+        level, controller=ctrl, backend="kinematic", duration_s=30.0, out_dir=tmp_path
+    )
     assert isinstance(ctrl, IcrAdaptive)
     for got, want in zip(ctrl.estimate, truth.values(), strict=True):
         assert got == pytest.approx(want, abs=0.002)  # 2 mm: within 4 % of the gauge
@@ -187,20 +195,26 @@ def test_icr_adaptive_finds_the_kinematic_backends_icrs(tmp_path: Path) -> None:
 
 def test_icr_adaptive_does_not_learn_from_straight_driving() -> None:
     """On a line r = 0: the ICRs are unobservable and the gate must keep them."""
-    level = load_level(LEVELS / "paper-line.toml",
-                       ["kinematic.y_icr_left_m=0.07", "kinematic.x_icr_v_m=0.0"])
-    ctrl = make_controller("icr-adaptive", {"y_icr_left_m": 0.05, "y_icr_right_m": -0.05,
-                                            "x_icr_v_m": 0.0})
+    level = load_level(
+        LEVELS / "paper-line.toml", ["kinematic.y_icr_left_m=0.07", "kinematic.x_icr_v_m=0.0"]
+    )
+    ctrl = make_controller(
+        "icr-adaptive", {"y_icr_left_m": 0.05, "y_icr_right_m": -0.05, "x_icr_v_m": 0.0}
+    )
     run_level(level, controller=ctrl, backend="kinematic", duration_s=10.0, plots=False)
     assert isinstance(ctrl, IcrAdaptive)
     assert ctrl.estimate == (0.05, -0.05, 0.0)
 
 
 MPC_OBS = st.builds(
-    lambda path, t, e1, e2, e3: observe(pose_from_error(reference(PATHS[path], t), e1, e2, e3),
-                                        reference(PATHS[path], t)),
-    st.sampled_from(sorted(PATHS)), st.floats(0.0, 60.0), st.floats(-2.0, 2.0),
-    st.floats(-2.0, 2.0), st.floats(-4.0, 4.0),
+    lambda path, t, e1, e2, e3: observe(
+        pose_from_error(reference(PATHS[path], t), e1, e2, e3), reference(PATHS[path], t)
+    ),
+    st.sampled_from(sorted(PATHS)),
+    st.floats(0.0, 60.0),
+    st.floats(-2.0, 2.0),
+    st.floats(-2.0, 2.0),
+    st.floats(-4.0, 4.0),
 )
 
 
@@ -239,8 +253,10 @@ def test_classes_are_the_registered_ones() -> None:
 def test_stateful_controllers_are_deterministic(name: str) -> None:
     """Same level, controller and seed: bit-identical logs (the warm starts, the filter)."""
     level = load_level(LEVELS / "paper-circle-stones.toml")
-    logs = [run_level(level, controller=name, seed=3, duration_s=4.0, plots=False).sim.log
-            for _ in range(2)]
+    logs = [
+        run_level(level, controller=name, seed=3, duration_s=4.0, plots=False).sim.log
+        for _ in range(2)
+    ]
     first, second = (log.columns() for log in logs)
     assert first.keys() == second.keys()
     for key in first:

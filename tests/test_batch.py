@@ -58,28 +58,47 @@ def test_batch_matches_single_robot_runs(name: str) -> None:
 
 def test_bumps_are_driven_over_in_the_batch() -> None:
     levels = seeded_levels("paper-circle-stones", 4)
-    results = run_batch(levels, "kanayama", seeds=[0, 1, 2, 3], duration_s=20.0,
-                        vectorize=True)
+    results = run_batch(levels, "kanayama", seeds=[0, 1, 2, 3], duration_s=20.0, vectorize=True)
     summaries = [r.summary for r in results]
     batch = BatchPhysics(levels, vectorize=True)
     assert any(w.bumps for w in batch._worlds)  # bumps: the point-by-point branch runs
     for i, level in enumerate(levels):
         single = run_level(level, controller="kanayama", seed=i, duration_s=20.0, plots=False)
         assert np.array_equal(results[i].sim.log.array(), single.sim.log.array())
-        for key in ("rms_position_error_m", "max_position_error_m", "final_position_error_m",
-                    "control_effort_rad2ps2", "chattering_radps2", "contact_steps", "passed",
-                    "physics_steps", "control_steps", "seed", "backend"):
+        for key in (
+            "rms_position_error_m",
+            "max_position_error_m",
+            "final_position_error_m",
+            "control_effort_rad2ps2",
+            "chattering_radps2",
+            "contact_steps",
+            "passed",
+            "physics_steps",
+            "control_steps",
+            "seed",
+            "backend",
+        ):
             assert summaries[i][key] == single.summary[key], key
 
 
 def test_run_batch_with_a_movable_rock_and_plugin_controller() -> None:
     levels = seeded_levels("spline-rocks", 3)
-    results = run_batch(levels, "examples/my_controller.py:MyController", seeds=[4, 5, 6],
-                        duration_s=15.0, vectorize=True)
+    results = run_batch(
+        levels,
+        "examples/my_controller.py:MyController",
+        seeds=[4, 5, 6],
+        duration_s=15.0,
+        vectorize=True,
+    )
     summaries = [r.summary for r in results]
     for i, level in enumerate(levels):
-        single = run_level(level, controller="examples/my_controller.py:MyController",
-                           seed=4 + i, duration_s=15.0, plots=False)
+        single = run_level(
+            level,
+            controller="examples/my_controller.py:MyController",
+            seed=4 + i,
+            duration_s=15.0,
+            plots=False,
+        )
         assert summaries[i]["rms_position_error_m"] == single.summary["rms_position_error_m"]
         assert summaries[i]["contact_steps"] == single.summary["contact_steps"]
 
@@ -97,8 +116,9 @@ def test_robots_pass_through_each_other() -> None:
 def test_a_movable_rock_belongs_to_its_own_robot() -> None:
     # two robots drive into the same movable rock: each pushes only its own copy
     raw_rock = ["stones=[{kind='rock', x_m=1.5, y_m=0.5, radius_m=0.03, mass_kg=0.05}]"]
-    base = load_level(LEVELS / "paper-line.toml",
-                      ["start.x_m=1.2", "start.y_m=0.5", "start.theta_deg=0"])
+    base = load_level(
+        LEVELS / "paper-line.toml", ["start.x_m=1.2", "start.y_m=0.5", "start.theta_deg=0"]
+    )
     from sandbox.tools.sweep import apply_overrides
 
     with_rock = apply_overrides(base, raw_rock)
@@ -140,8 +160,10 @@ def test_a_failing_controller_stops_only_its_robot(tmp_path: Path) -> None:
     path.write_text(FLAKY)
     spec = f"{path}:Flaky"
     levels = seeded_levels("paper-circle", 6)
-    summaries = [r.summary for r in run_batch(levels, spec, seeds=list(range(6)), duration_s=3.0,
-                                                 vectorize=True)]
+    summaries = [
+        r.summary
+        for r in run_batch(levels, spec, seeds=list(range(6)), duration_s=3.0, vectorize=True)
+    ]
     assert len(summaries) == 6
     failed = [s for s in summaries if s["error"]]
     assert 0 < len(failed) < 6

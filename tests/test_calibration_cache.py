@@ -18,8 +18,9 @@ def level() -> Any:
     return load_level(LEVELS / "paper-circle-vision.toml")
 
 
-def test_the_second_start_reads_what_the_first_computed(level: Any, tmp_path: Path,
-                                                        monkeypatch: Any) -> None:
+def test_the_second_start_reads_what_the_first_computed(
+    level: Any, tmp_path: Path, monkeypatch: Any
+) -> None:
     monkeypatch.setenv("SKIDSTEER_CACHE_DIR", str(tmp_path))
     camera, arena = level.sensor.camera, level.arena
     assert not cache.is_cached(camera, arena)
@@ -45,8 +46,7 @@ def test_the_key_follows_the_camera_the_arena_and_the_seed(level: Any) -> None:
     assert cache.cache_key(camera, arena, seed=1) != key
 
 
-def test_a_damaged_entry_is_computed_again(level: Any, tmp_path: Path, monkeypatch: Any
-                                           ) -> None:
+def test_a_damaged_entry_is_computed_again(level: Any, tmp_path: Path, monkeypatch: Any) -> None:
     monkeypatch.setenv("SKIDSTEER_CACHE_DIR", str(tmp_path))
     camera, arena = level.sensor.camera, level.arena
     path = cache.cache_path(camera, arena)

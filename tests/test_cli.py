@@ -15,22 +15,49 @@ from sandbox.cli.main import main
 from tests.conftest import ROOT
 
 REQUIRED_SUMMARY_KEYS = {
-    "level", "controller", "backend", "seed", "duration_s", "physics_steps", "wall_time_s",
-    "max_position_error_m", "rms_position_error_m", "max_position_error_after_settle_m",
-    "rms_heading_error_rad", "final_position_error_m", "settle_time_s", "passed",
+    "level",
+    "controller",
+    "backend",
+    "seed",
+    "duration_s",
+    "physics_steps",
+    "wall_time_s",
+    "max_position_error_m",
+    "rms_position_error_m",
+    "max_position_error_after_settle_m",
+    "rms_heading_error_rad",
+    "final_position_error_m",
+    "settle_time_s",
+    "passed",
 }
 
 
 def run_cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
     env = dict(os.environ, SDL_VIDEODRIVER="dummy", MPLBACKEND="Agg")
-    return subprocess.run([sys.executable, "-m", "sandbox", *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "sandbox", *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def test_end_to_end_run_writes_every_output(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    proc = run_cli("run", "levels/paper-line.toml", "--backend", "kinematic",
-                   "--duration", "12", "--out", str(out), "--seed", "1")
+    proc = run_cli(
+        "run",
+        "levels/paper-line.toml",
+        "--backend",
+        "kinematic",
+        "--duration",
+        "12",
+        "--out",
+        str(out),
+        "--seed",
+        "1",
+    )
     assert proc.returncode in (0, 1), proc.stderr
     for name in ("log.csv", "summary.json", "trajectory.png", "errors.png"):
         assert (out / name).stat().st_size > 0, name
@@ -40,8 +67,25 @@ def test_end_to_end_run_writes_every_output(tmp_path: Path) -> None:
     assert summary["seed"] == 1
     assert (proc.returncode == 0) == summary["passed"]
     header = (out / "log.csv").read_text().splitlines()[0].split(",")
-    for column in ("t", "x", "y", "theta", "x_est", "x_ref", "e1", "e2", "e3", "wl_cmd",
-                   "wr_cmd", "wl", "wr", "u", "v", "r", "driver"):
+    for column in (
+        "t",
+        "x",
+        "y",
+        "theta",
+        "x_est",
+        "x_ref",
+        "e1",
+        "e2",
+        "e3",
+        "wl_cmd",
+        "wr_cmd",
+        "wl",
+        "wr",
+        "u",
+        "v",
+        "r",
+        "driver",
+    ):
         assert column in header
     assert len((out / "log.csv").read_text().splitlines()) == 1 + 12 * 50
     assert "position error" in proc.stdout
@@ -54,16 +98,32 @@ def test_failed_criteria_exit_1(tmp_path: Path) -> None:
     speed, falls behind by dt (1 - a) / a = tau - dt / 2 to first order: 8 cm/s x 75 ms
     = 6.0 mm at 100 Hz.
     """
-    code = main(["run", "paper-line", "--backend", "kinematic", "--duration", "11", "-q",
-                 "--controller", "feedforward", "--no-plots", "--out", str(tmp_path),
-                 "--set", "criteria.max_position_error_after_settle_m=0.005"])
+    code = main(
+        [
+            "run",
+            "paper-line",
+            "--backend",
+            "kinematic",
+            "--duration",
+            "11",
+            "-q",
+            "--controller",
+            "feedforward",
+            "--no-plots",
+            "--out",
+            str(tmp_path),
+            "--set",
+            "criteria.max_position_error_after_settle_m=0.005",
+        ]
+    )
     assert code == 1
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["passed"] is False
     dt = 0.01
     a = 1.0 - math.exp(-dt / 0.08)
     assert summary["max_position_error_after_settle_m"] == pytest.approx(
-        0.08 * dt * (1.0 - a) / a, rel=0.02)
+        0.08 * dt * (1.0 - a) / a, rel=0.02
+    )
 
 
 @pytest.mark.parametrize(
@@ -90,7 +150,8 @@ def test_a_centre_of_mass_off_the_support_names_the_level_file() -> None:
     proc = run_cli("run", "levels/paper-line.toml", "--set", "robot.com_offset_x_m=0.04")
     assert proc.returncode == 2
     assert proc.stderr.startswith(
-        "skidsteer: error: levels/paper-line.toml: robot.com_offset_x_m: ")
+        "skidsteer: error: levels/paper-line.toml: robot.com_offset_x_m: "
+    )
     assert "outside the tracks' support" in proc.stderr
 
 
@@ -109,8 +170,7 @@ def test_identify_prints_the_icrs(capsys: pytest.CaptureFixture[str]) -> None:
     data = json.loads(capsys.readouterr().out)
     assert {"y_icr_left_m", "y_icr_right_m", "x_icr_v_m", "chi"} <= data.keys()
     assert data["y_icr_left_m"] > 0.0475 and data["y_icr_right_m"] < -0.0475  # outside
-    assert data["chi"] == pytest.approx(
-        (data["y_icr_left_m"] - data["y_icr_right_m"]) / 0.095)
+    assert data["chi"] == pytest.approx((data["y_icr_left_m"] - data["y_icr_right_m"]) / 0.095)
     # The map: every speed x radius, chi within a few per cent of the fit's.
     assert len(data["map"]) == 12
     assert all(abs(row["chi"] / data["chi"] - 1.0) < 0.05 for row in data["map"])
@@ -119,8 +179,9 @@ def test_identify_prints_the_icrs(capsys: pytest.CaptureFixture[str]) -> None:
 def test_bad_level_file_names_file_and_key(tmp_path: Path) -> None:
     level = tmp_path / "broken.toml"
     level.write_text(
-        (ROOT / "levels" / "paper-line.toml").read_text().replace("speed_mps = 0.08",
-                                                                  "speed_mps = -0.08")
+        (ROOT / "levels" / "paper-line.toml")
+        .read_text()
+        .replace("speed_mps = 0.08", "speed_mps = -0.08")
     )
     proc = run_cli("run", str(level))
     assert proc.returncode == 2

@@ -34,15 +34,15 @@ def sat(x: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def moderate_error_level(speed: float = 0.1) -> Level:
     """The paper's circle from 10 cm outside and 0.3 rad off, on the ideal unicycle."""
-    return load_level(LEVELS / "paper-circle.toml", [*IDEAL, "start.y_m=0.45",
-                                                     "start.theta_deg=17",
-                                                     f"trajectory.speed_mps={speed}"])
+    return load_level(
+        LEVELS / "paper-circle.toml",
+        [*IDEAL, "start.y_m=0.45", "start.theta_deg=17", f"trajectory.speed_mps={speed}"],
+    )
 
 
 def reference_columns(result: RunResult) -> dict[str, NDArray[np.float64]]:
     samples = [result.sim.trajectory.sample(t) for t in result.sim.log.columns()["t"]]
-    return {name: np.array([getattr(s, name) for s in samples])
-            for name in ("u_d", "r_d", "du_d")}
+    return {name: np.array([getattr(s, name) for s in samples]) for name in ("u_d", "r_d", "du_d")}
 
 
 def unsaturated(result: RunResult) -> NDArray[np.bool_]:
@@ -57,8 +57,7 @@ def residual(s: NDArray[np.float64], w: NDArray[np.float64], dt: float) -> NDArr
 
 
 def test_smc1_follows_its_reaching_law_along_a_run() -> None:
-    result = run_level(moderate_error_level(), controller="smc1", backend="kinematic",
-                       plots=False)
+    result = run_level(moderate_error_level(), controller="smc1", backend="kinematic", plots=False)
     c, ref = result.sim.log.columns(), reference_columns(result)
     p = make_controller("smc1").params  # type: ignore[attr-defined]
     dt = result.sim.control_dt
@@ -91,8 +90,10 @@ def test_smc1_paper_leaves_the_residual_the_errata_predicts() -> None:
     radius, d = level.robot.wheel_radius_m, level.robot.track_gauge_m
     r = radius * (c["wr_cmd"] - c["wl_cmd"]) / d  # the yaw rate the robot got
     big_d = 1 + a**2
-    predicted = (p.k0 * ref["u_d"] ** 2 * np.sin(e3) * (1 / big_d - 1 / (1 - a**2))
-                 - p.k0 * ref["u_d"] * e1 * r / big_d)
+    predicted = (
+        p.k0 * ref["u_d"] ** 2 * np.sin(e3) * (1 / big_d - 1 / (1 - a**2))
+        - p.k0 * ref["u_d"] * e1 * r / big_d
+    )
     ok = unsaturated(result)[:-1] & (ref["u_d"][:-1] > 0)
     measured = residual(s2, w2, dt)[ok]
     rms = np.sqrt(np.mean(measured**2))
@@ -102,8 +103,7 @@ def test_smc1_paper_leaves_the_residual_the_errata_predicts() -> None:
 
 
 def test_smc2_heading_follows_its_law_and_eq18_breaks_the_surge_surface() -> None:
-    result = run_level(moderate_error_level(), controller="smc2", backend="kinematic",
-                       plots=False)
+    result = run_level(moderate_error_level(), controller="smc2", backend="kinematic", plots=False)
     c = result.sim.log.columns()
     p = make_controller("smc2").params  # type: ignore[attr-defined]
     dt = result.sim.control_dt
@@ -127,18 +127,28 @@ def test_smc2_heading_follows_its_law_and_eq18_breaks_the_surge_surface() -> Non
     mapping_gap = (surge - u_law)[:-1]
     assert np.sqrt(np.mean(mapping_gap[ok] ** 2)) > 1e-3  # eq. (18) does change the surge
     assert np.sqrt(np.mean((r1 - mapping_gap)[ok] ** 2)) < 0.05 * np.sqrt(
-        np.mean(mapping_gap[ok] ** 2))
+        np.mean(mapping_gap[ok] ** 2)
+    )
 
 
-CONVERGING = ["smc1", "kanayama", "icr-smc", "pure-pursuit", "stanley", "lqr", "mpc",
-              "icr-adaptive"]
+CONVERGING = [
+    "smc1",
+    "kanayama",
+    "icr-smc",
+    "pure-pursuit",
+    "stanley",
+    "lqr",
+    "mpc",
+    "icr-adaptive",
+]
 
 
 @pytest.mark.parametrize("backend", ["kinematic", "physics"])
 @pytest.mark.parametrize("level_name", ["paper-line-large-error", "paper-circle-large-error"])
 @pytest.mark.parametrize("controller", CONVERGING)
-def test_converges_from_the_papers_large_errors(controller: str, level_name: str,
-                                                backend: str) -> None:
+def test_converges_from_the_papers_large_errors(
+    controller: str, level_name: str, backend: str
+) -> None:
     level = load_level(LEVELS / f"{level_name}.toml")
     result = run_level(level, controller=controller, backend=backend, plots=False)
     s = result.summary
@@ -172,8 +182,14 @@ def test_printed_mapping_cannot_recover_from_the_large_circle_error(controller: 
 @pytest.mark.parametrize("controller", list(CONTROLLERS))
 def test_every_controller_on_every_level(controller: str, path: Path, tmp_path: Path) -> None:
     level = load_level(path)
-    result = run_level(level, controller=controller, backend="physics", duration_s=4.0,
-                       out_dir=tmp_path, plots=False)
+    result = run_level(
+        level,
+        controller=controller,
+        backend="physics",
+        duration_s=4.0,
+        out_dir=tmp_path,
+        plots=False,
+    )
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["error"] is None
     assert summary["controller"] == controller

@@ -49,7 +49,8 @@ def rollout(env: TrackingEnv, seed: int, steps: int) -> tuple[np.ndarray, list[f
     observations, rewards = [obs], []
     for _ in range(steps):
         obs, reward, terminated, truncated, _ = env.step(
-            action_rng.uniform(0.2, 0.6, 2).astype(np.float32))
+            action_rng.uniform(0.2, 0.6, 2).astype(np.float32)
+        )
         observations.append(obs)
         rewards.append(float(reward))
         if terminated or truncated:
@@ -59,14 +60,29 @@ def rollout(env: TrackingEnv, seed: int, steps: int) -> tuple[np.ndarray, list[f
 
 @pytest.mark.parametrize("backend", ["physics", "kinematic"])
 def test_same_seed_same_rollout(backend: str) -> None:
-    a = rollout(TrackingEnv("paper-circle-stones", backend=backend,
-                            randomize={"start_xy_m": 0.05, "mu_scale": 0.1}), 3, 300)
-    b = rollout(TrackingEnv("paper-circle-stones", backend=backend,
-                            randomize={"start_xy_m": 0.05, "mu_scale": 0.1}), 3, 300)
+    a = rollout(
+        TrackingEnv(
+            "paper-circle-stones", backend=backend, randomize={"start_xy_m": 0.05, "mu_scale": 0.1}
+        ),
+        3,
+        300,
+    )
+    b = rollout(
+        TrackingEnv(
+            "paper-circle-stones", backend=backend, randomize={"start_xy_m": 0.05, "mu_scale": 0.1}
+        ),
+        3,
+        300,
+    )
     assert a[0].tobytes() == b[0].tobytes()
     assert a[1] == b[1]
-    c = rollout(TrackingEnv("paper-circle-stones", backend=backend,
-                            randomize={"start_xy_m": 0.05, "mu_scale": 0.1}), 4, 300)
+    c = rollout(
+        TrackingEnv(
+            "paper-circle-stones", backend=backend, randomize={"start_xy_m": 0.05, "mu_scale": 0.1}
+        ),
+        4,
+        300,
+    )
     assert not np.array_equal(a[0][0], c[0][0])
 
 
@@ -81,8 +97,9 @@ def test_unseeded_resets_follow_the_first_seed() -> None:
 def test_steps_match_the_runner() -> None:
     """The environment is the runner's simulation: the same wheel commands, the same path."""
     level = load_level(LEVELS / "paper-circle.toml")
-    result = run_level(level, controller="kanayama", backend="physics", seed=0, duration_s=3.0,
-                       plots=False)
+    result = run_level(
+        level, controller="kanayama", backend="physics", seed=0, duration_s=3.0, plots=False
+    )
     cols = result.sim.log.columns()
     env = TrackingEnv(level, normalize_actions=False, duration_s=3.0, randomize=None)
     env.reset(seed=0)
@@ -110,8 +127,7 @@ def test_truncated_at_the_level_duration() -> None:
 
 
 def test_terminated_on_collision() -> None:
-    env = TrackingEnv("paper-line", backend="physics", overrides=["start.x_m=2.3"],
-                      duration_s=10.0)
+    env = TrackingEnv("paper-line", backend="physics", overrides=["start.x_m=2.3"], duration_s=10.0)
     env.reset(seed=0)
     for _ in range(500):
         _, reward, terminated, _, info = env.step(np.ones(2, np.float32))
@@ -122,8 +138,9 @@ def test_terminated_on_collision() -> None:
 
 
 def test_terminated_on_leaving_the_arena() -> None:
-    env = TrackingEnv("paper-line", backend="kinematic", overrides=["start.x_m=2.3"],
-                      duration_s=10.0)
+    env = TrackingEnv(
+        "paper-line", backend="kinematic", overrides=["start.x_m=2.3"], duration_s=10.0
+    )
     env.reset(seed=0)
     for _ in range(500):
         _, _, terminated, _, info = env.step(np.ones(2, np.float32))
@@ -161,22 +178,28 @@ def test_bad_render_mode() -> None:
 
 
 def test_environment_module_does_not_import_pygame() -> None:
-    code = ("import sys; sys.modules['pygame'] = None\n"
-            "import gymnasium, numpy as np, sandbox.gym\n"
-            "env = gymnasium.make('skidsteer/Tracking-v0', render_mode='rgb_array')\n"
-            "env.reset(seed=0); env.step(np.zeros(2, np.float32)); env.render()\n"
-            "print('ok')\n")
-    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
-                          text=True, timeout=120)
+    code = (
+        "import sys; sys.modules['pygame'] = None\n"
+        "import gymnasium, numpy as np, sandbox.gym\n"
+        "env = gymnasium.make('skidsteer/Tracking-v0', render_mode='rgb_array')\n"
+        "env.reset(seed=0); env.step(np.zeros(2, np.float32)); env.render()\n"
+        "print('ok')\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "ok"
 
 
 def test_make_imports_the_module_on_the_fly() -> None:
-    code = ("import gymnasium\n"
-            "env = gymnasium.make('sandbox.gym:skidsteer/Tracking-v0', level='paper-line')\n"
-            "print(env.reset(seed=0)[0].shape)\n")
-    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
-                          text=True, timeout=120)
+    code = (
+        "import gymnasium\n"
+        "env = gymnasium.make('sandbox.gym:skidsteer/Tracking-v0', level='paper-line')\n"
+        "print(env.reset(seed=0)[0].shape)\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "(8,)"

@@ -62,8 +62,12 @@ def crash_policy(env: TrackingEnv) -> np.ndarray:
     """Turn towards the nearest wall, then drive into it at full speed."""
     pose = env.sim.state.pose
     arena = env.level.arena
-    gaps = [(pose.x, math.pi), (arena.width_m - pose.x, 0.0), (pose.y, -0.5 * math.pi),
-            (arena.height_m - pose.y, 0.5 * math.pi)]
+    gaps = [
+        (pose.x, math.pi),
+        (arena.width_m - pose.x, 0.0),
+        (pose.y, -0.5 * math.pi),
+        (arena.height_m - pose.y, 0.5 * math.pi),
+    ]
     heading = min(gaps)[1]
     error = math.remainder(heading - pose.theta, 2.0 * math.pi)
     turn = max(-1.0, min(1.0, 2.0 * error))
@@ -120,8 +124,9 @@ def test_reference_rates_stay_inside_the_observation_bounds(name: str) -> None:
     assert max(abs(s.u_d) for s in samples) <= top
     assert max(abs(s.r_d) for s in samples) <= top_rate
     # the reference stays in the arena, so the pose observation's x_d, y_d are within [-1, 1]
-    assert all(0 <= s.x <= level.arena.width_m and 0 <= s.y <= level.arena.height_m
-               for s in samples)
+    assert all(
+        0 <= s.x <= level.arena.width_m and 0 <= s.y <= level.arena.height_m for s in samples
+    )
 
 
 @pytest.mark.parametrize("mode", ["errors", "pose"])
@@ -165,8 +170,7 @@ def test_twist_actions() -> None:
 
 
 def test_image_observation() -> None:
-    env = TrackingEnv("paper-circle", observation="image", duration_s=1.0,
-                      image_size_px=(64, 48))
+    env = TrackingEnv("paper-circle", observation="image", duration_s=1.0, image_size_px=(64, 48))
     obs, _ = env.reset(seed=0)
     assert env.observation_space.contains(obs)
     assert obs["image"].shape == (48, 64, 3) and obs["image"].dtype == np.uint8

@@ -83,8 +83,13 @@ def test_vector_env_repeats_single_envs_bit_for_bit(mode: str) -> None:
 
 
 def test_make_vec_builds_the_native_vector_env() -> None:
-    venv = gymnasium.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point",
-                              level="paper-circle", duration_s=1.0)
+    venv = gymnasium.make_vec(
+        ENV_ID,
+        num_envs=3,
+        vectorization_mode="vector_entry_point",
+        level="paper-circle",
+        duration_s=1.0,
+    )
     assert isinstance(venv.unwrapped, TrackingVectorEnv)
     assert venv.observation_space.shape == (3, 8)
     assert venv.action_space.shape == (3, 2)

@@ -23,18 +23,28 @@ def circle_obs(t: float, pose: Pose) -> Observation:
     w = speed / radius
     a = w * t
     ref = ReferenceSample(
-        t=t, x=radius * math.sin(a), y=radius * (1 - math.cos(a)), theta=a,
-        dx=speed * math.cos(a), dy=speed * math.sin(a),
-        ddx=-speed * w * math.sin(a), ddy=speed * w * math.cos(a),
-        u_d=speed, v_d=0.0, r_d=w, du_d=0.0,
+        t=t,
+        x=radius * math.sin(a),
+        y=radius * (1 - math.cos(a)),
+        theta=a,
+        dx=speed * math.cos(a),
+        dy=speed * math.sin(a),
+        ddx=-speed * w * math.sin(a),
+        ddy=speed * w * math.cos(a),
+        u_d=speed,
+        v_d=0.0,
+        r_d=w,
+        du_d=0.0,
     )
     return Observation(t, 0.02, pose, ref, WheelSpeeds(0.0, 0.0))
 
 
 def test_reduces_to_smc1_with_eq19_when_the_icrs_are_the_track_lines() -> None:
     c = RP6.half_gauge_m
-    icr = make_controller("icr-smc", {"y_icr_left_m": c, "y_icr_right_m": -c, "x_icr_v_m": 0.0,
-                                      "lag_lead": False, "ki1": 0.0})
+    icr = make_controller(
+        "icr-smc",
+        {"y_icr_left_m": c, "y_icr_right_m": -c, "x_icr_v_m": 0.0, "lag_lead": False, "ki1": 0.0},
+    )
     smc1 = make_controller("smc1")
     rng = np.random.default_rng(0)
     icr.reset(RP6, rng)
@@ -97,7 +107,8 @@ def test_beats_both_paper_strategies_on_every_shipped_level(path: Path) -> None:
     level = load_level(path)
     figures = {
         name: run_level(level, controller=name, plots=False).summary[
-            "max_position_error_after_settle_m"]
+            "max_position_error_after_settle_m"
+        ]
         for name in ("icr-smc", "smc1", "smc1-paper", "smc2")
     }
     ours = figures.pop("icr-smc")

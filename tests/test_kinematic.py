@@ -17,8 +17,7 @@ from tests.conftest import BASE_LEVEL, merge
 
 def backend(extra: dict | None = None, seed: int = 0) -> KinematicBackend:
     # The step counts below are written for 500 Hz.
-    level = validate_level(merge(merge(BASE_LEVEL, {"timing": {"physics_hz": 500.0}}),
-                                 extra or {}))
+    level = validate_level(merge(merge(BASE_LEVEL, {"timing": {"physics_hz": 500.0}}), extra or {}))
     return KinematicBackend(level, np.random.default_rng(seed))
 
 

@@ -15,17 +15,27 @@ from sandbox.outputs.compare import CompareRun, comparison_markdown, overlay_fig
 from sandbox.outputs.leaderboard import BoardRun, standings
 
 
-def run(level: str, controller: str, rms: float | None, passed: bool = True,
-        seed: int = 0, error: str | None = None) -> BoardRun:
+def run(
+    level: str,
+    controller: str,
+    rms: float | None,
+    passed: bool = True,
+    seed: int = 0,
+    error: str | None = None,
+) -> BoardRun:
     return BoardRun(level, controller, seed, rms, None, passed, error)
 
 
 def test_score_is_the_mean_ratio_to_kanayama_and_failures_rank_last() -> None:
     runs = [
-        run("a", "kanayama", 0.02), run("b", "kanayama", 0.01),
-        run("a", "good", 0.01), run("b", "good", 0.01),  # ratios 0.5 and 1.0
-        run("a", "best-but-fails", 0.001), run("b", "best-but-fails", 0.001, passed=False),
-        run("a", "crashes", None, passed=False, error="boom"), run("b", "crashes", 0.03),
+        run("a", "kanayama", 0.02),
+        run("b", "kanayama", 0.01),
+        run("a", "good", 0.01),
+        run("b", "good", 0.01),  # ratios 0.5 and 1.0
+        run("a", "best-but-fails", 0.001),
+        run("b", "best-but-fails", 0.001, passed=False),
+        run("a", "crashes", None, passed=False, error="boom"),
+        run("b", "crashes", 0.03),
     ]
     board = {s.controller: s for s in standings(runs)}
     assert board["kanayama"].score == pytest.approx(1.0)
@@ -37,17 +47,37 @@ def test_score_is_the_mean_ratio_to_kanayama_and_failures_rank_last() -> None:
 
 
 def test_seeds_are_averaged_before_the_ratio() -> None:
-    runs = [run("a", "kanayama", 0.01, seed=0), run("a", "kanayama", 0.03, seed=1),
-            run("a", "x", 0.01, seed=0), run("a", "x", 0.01, seed=1)]
+    runs = [
+        run("a", "kanayama", 0.01, seed=0),
+        run("a", "kanayama", 0.03, seed=1),
+        run("a", "x", 0.01, seed=0),
+        run("a", "x", 0.01, seed=1),
+    ]
     board = {s.controller: s for s in standings(runs)}
     assert board["x"].score == pytest.approx(0.5)
     assert board["kanayama"].rms_m["a"] == pytest.approx(0.02)
 
 
-def test_leaderboard_command_writes_a_ranked_table(tmp_path: Path,
-                                                   capsys: pytest.CaptureFixture[str]) -> None:
-    code = main(["leaderboard", "paper-line", "--controllers", "lqr", "--seeds", "2",
-                 "--duration", "2", "--workers", "2", "--out", str(tmp_path), "--quiet"])
+def test_leaderboard_command_writes_a_ranked_table(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = main(
+        [
+            "leaderboard",
+            "paper-line",
+            "--controllers",
+            "lqr",
+            "--seeds",
+            "2",
+            "--duration",
+            "2",
+            "--workers",
+            "2",
+            "--out",
+            str(tmp_path),
+            "--quiet",
+        ]
+    )
     assert code == 1  # 2 s is shorter than the level's settle time: every run fails
     data = json.loads((tmp_path / "leaderboard.json").read_text())
     assert len(data["runs"]) == 2 * 2  # kanayama is always added, as the reference
@@ -68,8 +98,12 @@ def test_leaderboard_rejects_bad_input_in_one_line(capsys: pytest.CaptureFixture
 
 def fake_run(controller: str, seed: int, scale: float) -> CompareRun:
     t = np.linspace(0.0, 1.0, 11)
-    summary: dict[str, Any] = {"max_position_error_m": scale, "rms_position_error_m": scale / 2,
-                               "settle_time_s": None if scale > 2 else scale, "passed": True}
+    summary: dict[str, Any] = {
+        "max_position_error_m": scale,
+        "rms_position_error_m": scale / 2,
+        "settle_time_s": None if scale > 2 else scale,
+        "passed": True,
+    }
     return CompareRun("lvl", controller, seed, summary, t, scale * (1 - t), 0.1 * t)
 
 
@@ -84,8 +118,10 @@ def test_overlay_legend_has_one_entry_per_controller_in_its_line_colour() -> Non
         lines = [ln for ln in ax.get_lines() if ln.get_color() == handle.get_color()]
         assert len(lines) == 3 + 1  # each seed thin, plus the median
         assert to_rgba(handle.get_color()) != to_rgba(
-            next(h for h, n in zip(legend.legend_handles, "ab", strict=True) if n != name)
-            .get_color())
+            next(
+                h for h, n in zip(legend.legend_handles, "ab", strict=True) if n != name
+            ).get_color()
+        )
     median = next(ln for ln in ax.get_lines() if ln.get_label().startswith("a "))
     assert np.allclose(median.get_ydata(), 100 * 0.02 * (1 - np.linspace(0, 1, 11)))
 

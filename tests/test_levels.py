@@ -42,8 +42,11 @@ BAD: list[tuple[dict[str, Any], str, str]] = [
     ({"start": {"y_m": "high"}}, "start.y_m", "valid number"),
     ({"timing": {"control_hz": 33.0}}, "timing", "whole multiple"),
     ({"trajectory": {"kind": "circle", "center_m": [1, 1]}}, "trajectory.radius_m", "missing"),
-    ({"stones": [{"kind": "rock", "x_m": 1.0, "y_m": 1.0, "colour": "red"}]}, "stones[0].colour",
-     "unknown key"),
+    (
+        {"stones": [{"kind": "rock", "x_m": 1.0, "y_m": 1.0, "colour": "red"}]},
+        "stones[0].colour",
+        "unknown key",
+    ),
     ({"stones": [{"kind": "bump", "x_m": 9.0, "y_m": 1.0}]}, "stones[0]", "outside"),
     ({"criteria": {"settle_after_s": -1}}, "criteria.settle_after_s", "greater than or equal"),
     ({"robot": {"com_offset_x_m": 0.2}}, "robot.com_offset_x_m", "outside the tracks' support"),
@@ -51,8 +54,9 @@ BAD: list[tuple[dict[str, Any], str, str]] = [
 
 
 @pytest.mark.parametrize(("extra", "key", "expected"), BAD, ids=[b[1] for b in BAD])
-def test_bad_levels_name_file_key_and_expectation(extra: dict[str, Any], key: str,
-                                                  expected: str) -> None:
+def test_bad_levels_name_file_key_and_expectation(
+    extra: dict[str, Any], key: str, expected: str
+) -> None:
     raw = merge(BASE_LEVEL, extra)
     with pytest.raises(LevelError) as info:
         validate_level(raw, source="levels/bad.toml")
@@ -121,8 +125,16 @@ def test_every_field_has_a_description() -> None:
 
     for _, model, _ in SECTIONS:
         for name, info in model.model_fields.items():
-            if model is Level and name in ("arena", "robot", "timing", "sensor",
-                                           "controller", "criteria", "kinematic", "start",
-                                           "trajectory"):
+            if model is Level and name in (
+                "arena",
+                "robot",
+                "timing",
+                "sensor",
+                "controller",
+                "criteria",
+                "kinematic",
+                "start",
+                "trajectory",
+            ):
                 continue
             assert info.description, f"{model.__name__}.{name} has no description"

@@ -26,7 +26,8 @@ print("ok")
 
 
 def test_simulation_runs_with_pygame_blocked() -> None:
-    proc = subprocess.run([sys.executable, "-c", CODE], cwd=ROOT, capture_output=True,
-                          text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-c", CODE], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "ok"

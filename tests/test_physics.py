@@ -26,8 +26,11 @@ from sandbox.world.level import Level, validate_level
 from sandbox.world.robot import GRAVITY, RobotSpec
 from sandbox.world.types import Pose, WheelSpeeds
 
-IDEAL_WHEELS = {"battery_voltage_v": 1e9, "speed_loop_kp_v_s_per_rad": 1e8,
-                "speed_loop_ki_v_per_rad": 0.0}
+IDEAL_WHEELS = {
+    "battery_voltage_v": 1e9,
+    "speed_loop_kp_v_s_per_rad": 1e8,
+    "speed_loop_ki_v_per_rad": 0.0,
+}
 """A speed loop so stiff, on a battery so large, that the belts are speed sources (the
 load moves them by R F / (A k_p) < 1e-8 rad/s): for tests of the friction step itself."""
 
@@ -299,11 +302,11 @@ def per_point_recipe(
     layout = spec.contact_layout()
     eps = spec.slip_epsilon_mps
     fx = fy = tq = 0.0
-    for x, y, side, load in zip(layout.x_m, layout.y_m, layout.side, layout.loads_n,
-                                strict=True):
+    for x, y, side, load in zip(layout.x_m, layout.y_m, layout.side, layout.loads_n, strict=True):
         ux, uy = u - r * y, v + r * x
-        kx, ky = contact_friction(ux - (v_left if side == 0 else v_right), uy, load,
-                                  spec.mu_long, spec.mu_lat, eps)
+        kx, ky = contact_friction(
+            ux - (v_left if side == 0 else v_right), uy, load, spec.mu_long, spec.mu_lat, eps
+        )
         kx += rolling_resistance(ux, load, spec.rolling_resistance, eps)
         fx, fy = fx + kx, fy + ky
         tq += (x - spec.com_offset_x_m) * ky - (y - spec.com_offset_y_m) * kx
@@ -337,8 +340,12 @@ def test_steady_turn_feels_exactly_the_friction_law(robot: dict[str, Any], hz: f
     command = WheelSpeeds(9.0, 3.0)
     backend.advance(command, int(4 * hz))
     state = backend.state()
-    expected = per_point_recipe(spec, *state.twist, spec.wheel_radius_m * state.wheels.left,
-                                spec.wheel_radius_m * state.wheels.right)
+    expected = per_point_recipe(
+        spec,
+        *state.twist,
+        spec.wheel_radius_m * state.wheels.left,
+        spec.wheel_radius_m * state.wheels.right,
+    )
     backend.advance(command, 1)
     fx, fy, tq = backend.last_wrench
     u, _v, r = state.twist

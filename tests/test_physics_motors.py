@@ -18,24 +18,32 @@ from sandbox.world.types import WheelSpeeds
 HZ = 500.0
 
 
-def make(robot: dict[str, Any], start: tuple[float, float, float] = (1.2, 1.35, 0.0)
-         ) -> PhysicsBackend:
-    level: Level = validate_level({
-        "name": "motors",
-        "start": {"x_m": start[0], "y_m": start[1], "theta_deg": start[2]},
-        "trajectory": {"kind": "line", "start_m": [0.0, 0.0]},
-        "robot": robot,
-        "timing": {"physics_hz": HZ},
-    })
+def make(
+    robot: dict[str, Any], start: tuple[float, float, float] = (1.2, 1.35, 0.0)
+) -> PhysicsBackend:
+    level: Level = validate_level(
+        {
+            "name": "motors",
+            "start": {"x_m": start[0], "y_m": start[1], "theta_deg": start[2]},
+            "trajectory": {"kind": "line", "start_m": [0.0, 0.0]},
+            "robot": robot,
+            "timing": {"physics_hz": HZ},
+        }
+    )
     return PhysicsBackend(level, np.random.default_rng(0))
 
 
 def motor_line(spec: RobotSpec, torque: float) -> float:
     """Wheel speed at full battery voltage for a wheel torque [N m]: eq. (M1) solved for W."""
-    gain = spec.gear_efficiency * spec.gear_ratio * spec.motor_torque_constant_nm_per_a / (
-        spec.motor_resistance_ohm)
+    gain = (
+        spec.gear_efficiency
+        * spec.gear_ratio
+        * spec.motor_torque_constant_nm_per_a
+        / (spec.motor_resistance_ohm)
+    )
     return (spec.battery_voltage_v - torque / gain) / (
-        spec.motor_back_emf_v_s_per_rad * spec.gear_ratio)
+        spec.motor_back_emf_v_s_per_rad * spec.gear_ratio
+    )
 
 
 def test_rp6_constants_follow_the_motor_equation() -> None:
@@ -51,8 +59,9 @@ def test_rp6_constants_follow_the_motor_equation() -> None:
 def test_lifted_robot_reaches_the_no_load_speed() -> None:
     # Next to no friction (a lifted robot): no belt load, so a command above the no-load
     # speed saturates the voltage and the wheel settles where the back-EMF equals V_b.
-    backend = make({"mu_long": 1e-9, "mu_lat": 1e-9, "rolling_resistance": 0.0,
-                    "max_wheel_speed_radps": 20.0})
+    backend = make(
+        {"mu_long": 1e-9, "mu_lat": 1e-9, "rolling_resistance": 0.0, "max_wheel_speed_radps": 20.0}
+    )
     backend.advance(WheelSpeeds(20.0, -20.0), int(HZ))
     wheels = backend.state().wheels
     expected = no_load_speed_radps(backend.spec)
@@ -78,8 +87,17 @@ def _spin_speed(robot: dict[str, Any]) -> tuple[float, float, RobotSpec]:
     eps2 = spec.slip_epsilon_mps**2
     r = spec.wheel_radius_m
     # The traction the ground puts on the left belt at this state (the friction law).
-    sums = step_sums(state.twist.u, state.twist.v, state.twist.r, r * state.wheels.left,
-                     r * state.wheels.right, eps2, backend.contact_terms(), math.sqrt, 0.0)
+    sums = step_sums(
+        state.twist.u,
+        state.twist.v,
+        state.twist.r,
+        r * state.wheels.left,
+        r * state.wheels.right,
+        eps2,
+        backend.contact_terms(),
+        math.sqrt,
+        0.0,
+    )
     return state.wheels.left, -sums.belt_left, spec
 
 

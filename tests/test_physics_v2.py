@@ -32,8 +32,15 @@ def level_with(robot: dict[str, Any] | None = None, **extra: Any) -> Level:
 
 @pytest.mark.parametrize(
     ("n", "com"),
-    [(4, (0.0, 0.0)), (4, (0.03, 0.0)), (4, (0.037, 0.047)), (8, (-0.04, -0.02)),
-     (32, (0.048, 0.0)), (1, (0.0, 0.03)), (2, (0.02, -0.04))],
+    [
+        (4, (0.0, 0.0)),
+        (4, (0.03, 0.0)),
+        (4, (0.037, 0.047)),
+        (8, (-0.04, -0.02)),
+        (32, (0.048, 0.0)),
+        (1, (0.0, 0.03)),
+        (2, (0.02, -0.04)),
+    ],
 )
 def test_loads_carry_the_weight_for_any_centre_of_mass_inside_the_support(
     n: int, com: tuple[float, float]
@@ -83,8 +90,12 @@ def test_chi_of_a_four_contact_robot_is_the_coulomb_quasi_static_value(
     # Two contacts per track at x = +-a (a = L/4): the quasi-static Coulomb solution is
     # chi = 1 + (mu_lat / mu_long)(2a / d)^2, whatever |mu| is. At a fifth of the top
     # speed the inertial load of the turn is negligible.
-    robot = {"contacts_per_track": 2, "rolling_resistance": 0.0, "mu_long": mu,
-             "mu_lat": mu * ratio}
+    robot = {
+        "contacts_per_track": 2,
+        "rolling_resistance": 0.0,
+        "mu_long": mu,
+        "mu_lat": mu * ratio,
+    }
     level = level_with(robot)
     spec = level.robot
     fit = identify_icr(level, speed_manoeuvres(spec, 0.05, [0.2, 0.5]))
@@ -114,12 +125,19 @@ def test_the_sway_sign_follows_the_centre_of_mass() -> None:
 
 
 def test_a_contact_on_a_patch_feels_the_patch_friction() -> None:
-    ice = {"points_m": [[1.0, 1.0], [1.4, 1.0], [1.4, 1.7], [1.0, 1.7]], "mu_long": 0.1,
-           "mu_lat": 0.05, "rolling_resistance": 0.0}
+    ice = {
+        "points_m": [[1.0, 1.0], [1.4, 1.0], [1.4, 1.7], [1.0, 1.7]],
+        "mu_long": 0.1,
+        "mu_lat": 0.05,
+        "rolling_resistance": 0.0,
+    }
     # The robot's centre at x = 1.2: its front contacts (x > 0) stand on a patch that
     # covers x >= 1.2 only.
-    half = {"points_m": [[1.2, 1.0], [1.6, 1.0], [1.6, 1.7], [1.2, 1.7]], "mu_long": 0.1,
-            "mu_lat": 0.05}
+    half = {
+        "points_m": [[1.2, 1.0], [1.6, 1.0], [1.6, 1.7], [1.2, 1.7]],
+        "mu_long": 0.1,
+        "mu_lat": 0.05,
+    }
     for patch, on in ((ice, [True] * 8), (half, [False, False, True, True] * 2)):
         backend = PhysicsBackend(level_with(terrain=[patch]), np.random.default_rng(0))
         spec, loads = backend.spec, backend.spec.contact_layout().loads_n
@@ -133,12 +151,19 @@ def test_a_contact_on_a_patch_feels_the_patch_friction() -> None:
 def test_on_ice_a_sliding_robot_slows_at_the_patch_friction() -> None:
     # Belts stopped, the robot sliding at 0.2 m/s: Coulomb deceleration mu g. On ice
     # (mu 0.1) it slides about 0.2^2 / (2 mu g) = 2 cm, on the robot's floor 2.5 mm.
-    ice = {"points_m": [[0.5, 0.5], [2.0, 0.5], [2.0, 2.0], [0.5, 2.0]], "mu_long": 0.1,
-           "mu_lat": 0.1, "rolling_resistance": 0.0}
+    ice = {
+        "points_m": [[0.5, 0.5], [2.0, 0.5], [2.0, 2.0], [0.5, 2.0]],
+        "mu_long": 0.1,
+        "mu_lat": 0.1,
+        "rolling_resistance": 0.0,
+    }
     slides = []
     for terrain in ([], [ice]):
-        level = level_with({"rolling_resistance": 0.0, "wheel_time_constant_s": 0.0},
-                           terrain=terrain, timing={"physics_hz": 1000.0})
+        level = level_with(
+            {"rolling_resistance": 0.0, "wheel_time_constant_s": 0.0},
+            terrain=terrain,
+            timing={"physics_hz": 1000.0},
+        )
         backend = PhysicsBackend(level, np.random.default_rng(0))
         backend._body.velocity = (0.2, 0.0)
         backend.advance(WheelSpeeds(0.0, 0.0), 1000)
@@ -183,10 +208,13 @@ def test_a_bump_gives_back_the_energy_it_takes_without_friction() -> None:
     slick = {"mu_long": 1e-6, "mu_lat": 1e-6, "rolling_resistance": 0.0}
     # 1 mm high: the lift's potential, (W_l + W_r) h = 4.9 mJ, is below the robot's
     # kinetic energy, 10 mJ, so it gets over them (a higher pair would throw it back).
-    bumps = [{"kind": "bump", "x_m": 0.8, "y_m": y, "height_m": 0.001, "friction_scale": 1.0}
-             for y in (1.04, 0.96)]
-    level = level_with(slick, start={"x_m": 0.5, "y_m": 1.0}, stones=bumps,
-                       timing={"physics_hz": 500.0})
+    bumps = [
+        {"kind": "bump", "x_m": 0.8, "y_m": y, "height_m": 0.001, "friction_scale": 1.0}
+        for y in (1.04, 0.96)
+    ]
+    level = level_with(
+        slick, start={"x_m": 0.5, "y_m": 1.0}, stones=bumps, timing={"physics_hz": 500.0}
+    )
     flat = level.model_copy(update={"stones": []})
     speeds = []
     for lv in (level, flat):
@@ -197,7 +225,8 @@ def test_a_bump_gives_back_the_energy_it_takes_without_friction() -> None:
         assert backend.state().pose.x > 0.8 + 0.05 + 0.02 + 0.05  # tracks clear of them
         # Kinetic energy, with the yaw's (zero by symmetry, to round-off).
         spec = backend.spec
-        speeds.append(math.sqrt(twist.u**2 + twist.v**2
-                                + spec.moment_of_inertia / spec.mass_kg * twist.r**2))
+        speeds.append(
+            math.sqrt(twist.u**2 + twist.v**2 + spec.moment_of_inertia / spec.mass_kg * twist.r**2)
+        )
     bumped, smooth = speeds
     assert (bumped / smooth) ** 2 == pytest.approx(1.0, abs=0.01)  # kinetic energy, 1 %

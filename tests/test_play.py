@@ -49,22 +49,36 @@ FPS = 60
 
 
 def make_level(**extra: Any) -> Level:
-    raw = merge(BASE_LEVEL, {
-        "start": {"x_m": 1.0, "y_m": 1.0, "theta_deg": 0.0},
-        "trajectory": {"kind": "line", "start_m": [1.0, 1.0], "heading_deg": 0.0},
-        "stones": [{"kind": "rock", "x_m": 2.0, "y_m": 2.0, "mass_kg": 0.1},
-                   {"kind": "bump", "x_m": 0.5, "y_m": 2.0}],
-        "timing": {"duration_s": 4.0},
-        "controller": {"name": "kanayama"},
-    })
+    raw = merge(
+        BASE_LEVEL,
+        {
+            "start": {"x_m": 1.0, "y_m": 1.0, "theta_deg": 0.0},
+            "trajectory": {"kind": "line", "start_m": [1.0, 1.0], "heading_deg": 0.0},
+            "stones": [
+                {"kind": "rock", "x_m": 2.0, "y_m": 2.0, "mass_kg": 0.1},
+                {"kind": "bump", "x_m": 0.5, "y_m": 2.0},
+            ],
+            "timing": {"duration_s": 4.0},
+            "controller": {"name": "kanayama"},
+        },
+    )
     return validate_level(merge(raw, extra))
 
 
-def make_session(level: Level | None = None, backend: str = "kinematic",
-                 manual: bool = False) -> Session:
+def make_session(
+    level: Level | None = None, backend: str = "kinematic", manual: bool = False
+) -> Session:
     level = level or make_level()
-    return Session(PlaySetup(level=level, controller=level.controller.name, backend=backend,
-                             seed=3, manual=manual, level_file="test.toml"))
+    return Session(
+        PlaySetup(
+            level=level,
+            controller=level.controller.name,
+            backend=backend,
+            seed=3,
+            manual=manual,
+            level_file="test.toml",
+        )
+    )
 
 
 @pytest.fixture(autouse=True)
@@ -86,8 +100,11 @@ def apps() -> Iterator[list[PlayApp]]:
 def new_app(apps: list[PlayApp]) -> Any:
     def build(session: Session | None = None, **kwargs: Any) -> PlayApp:
         kwargs.setdefault("size", (640, 480))
-        app = PlayApp(session or make_session(manual=kwargs.get("manual", False)),
-                      clock=FixedClock(1.0 / FPS), **kwargs)
+        app = PlayApp(
+            session or make_session(manual=kwargs.get("manual", False)),
+            clock=FixedClock(1.0 / FPS),
+            **kwargs,
+        )
         apps.append(app)
         return app
 
@@ -125,14 +142,19 @@ def test_manual_command_is_a_tank_drive() -> None:
 @pytest.mark.parametrize(
     ("key", "dx_sign", "dtheta_sign"),
     [
-        (pygame.K_LEFT, 0, +1), (pygame.K_a, 0, +1),
-        (pygame.K_RIGHT, 0, -1), (pygame.K_d, 0, -1),
-        (pygame.K_UP, +1, 0), (pygame.K_w, +1, 0),
-        (pygame.K_DOWN, -1, 0), (pygame.K_s, -1, 0),
+        (pygame.K_LEFT, 0, +1),
+        (pygame.K_a, 0, +1),
+        (pygame.K_RIGHT, 0, -1),
+        (pygame.K_d, 0, -1),
+        (pygame.K_UP, +1, 0),
+        (pygame.K_w, +1, 0),
+        (pygame.K_DOWN, -1, 0),
+        (pygame.K_s, -1, 0),
     ],
 )
-def test_held_key_moves_the_robot_the_right_way(new_app: Any, key: int, dx_sign: int,
-                                                dtheta_sign: int) -> None:
+def test_held_key_moves_the_robot_the_right_way(
+    new_app: Any, key: int, dx_sign: int, dtheta_sign: int
+) -> None:
     app = new_app()
     start = app.session.sim.state.pose
     app.run(60, {0: [down(key)]})
@@ -240,7 +262,7 @@ def test_tab_cycles_the_registry_and_is_recorded(new_app: Any) -> None:
     app.run(len(names), {i: [down(pygame.K_TAB)] for i in range(len(names))})
     assert app.session.controller_name == first  # all the way round
     switches = [i for i in app.session.inputs if isinstance(i, ControllerSwitch)]
-    expected = names[names.index(first) + 1:] + names[: names.index(first) + 1]
+    expected = names[names.index(first) + 1 :] + names[: names.index(first) + 1]
     assert [s.controller for s in switches] == expected
 
 
@@ -320,8 +342,7 @@ def test_a_failing_controller_hands_over_to_the_keyboard(new_app: Any) -> None:
 
 def test_manual_game_ends_with_the_ranking(new_app: Any) -> None:
     level = make_level(timing={"duration_s": 1.0})
-    app = new_app(make_session(level, manual=True), manual=True, compare=rank_game,
-                  countdown_s=0.0)
+    app = new_app(make_session(level, manual=True), manual=True, compare=rank_game, countdown_s=0.0)
     assert not app.autopilot
     app.run(70, {0: [down(pygame.K_UP)]})
     assert app.session.done and app.result is not None
@@ -338,8 +359,12 @@ def test_manual_game_ends_with_the_ranking(new_app: Any) -> None:
 
 
 def test_escape_in_a_game_shows_results_first(new_app: Any) -> None:
-    app = new_app(make_session(manual=True), manual=True, countdown_s=0.0,
-                  compare=lambda s, summary: rank_game(s, summary))
+    app = new_app(
+        make_session(manual=True),
+        manual=True,
+        countdown_s=0.0,
+        compare=lambda s, summary: rank_game(s, summary),
+    )
     app.run(20, {0: [down(pygame.K_LEFT)], 10: [down(pygame.K_ESCAPE)]})
     assert app.running and app.result is not None and app.result.game is not None
     assert app.result.summary["error"]  # it ended before the level's duration
@@ -368,8 +393,7 @@ def drive_a_mixed_session(app: PlayApp) -> None:
 
 
 @pytest.mark.parametrize("backend", ["kinematic", "physics"])
-def test_a_recorded_session_replays_bit_for_bit(new_app: Any, tmp_path: Path,
-                                                backend: str) -> None:
+def test_a_recorded_session_replays_bit_for_bit(new_app: Any, tmp_path: Path, backend: str) -> None:
     app = new_app(make_session(backend=backend))
     drive_a_mixed_session(app)
     session = app.session
@@ -385,8 +409,9 @@ def test_a_recorded_session_replays_bit_for_bit(new_app: Any, tmp_path: Path,
     assert np.array_equal(replayed.sim.log.array(), session.sim.log.array())
     assert replayed.sim.log.drivers == session.sim.log.drivers
 
-    window = new_app(Session(PlaySetup.from_recording(recording)),
-                     replay=ReplayCursor(recording.inputs))
+    window = new_app(
+        Session(PlaySetup.from_recording(recording)), replay=ReplayCursor(recording.inputs)
+    )
     window.run(400, {5: [down(pygame.K_LEFT)]})  # drive keys do nothing in a replay
     assert window.result is not None
     assert log_digest(window.session.sim.log) == recording.log_sha256
@@ -429,40 +454,73 @@ def play_main(argv: list[str]) -> int:
     return code
 
 
-def test_play_and_replay_commands_write_the_same_outputs(tmp_path: Path, monkeypatch: Any,
-                                                         capsys: Any) -> None:
+def test_play_and_replay_commands_write_the_same_outputs(
+    tmp_path: Path, monkeypatch: Any, capsys: Any
+) -> None:
     monkeypatch.setattr(app_module, "RealClock", FixedClock)  # no waiting in tests
     level = tmp_path / "lvl.toml"
     level.write_text((ROOT / "levels" / "paper-line.toml").read_text())
     record = tmp_path / "rec.json"
-    code = play_main(["play", str(level), "--backend", "kinematic", "--max-frames", "40",
-                      "--record", str(record), "--out", str(tmp_path / "play"),
-                      "--set", "timing.duration_s=2", "--no-plots"])
+    code = play_main(
+        [
+            "play",
+            str(level),
+            "--backend",
+            "kinematic",
+            "--max-frames",
+            "40",
+            "--record",
+            str(record),
+            "--out",
+            str(tmp_path / "play"),
+            "--set",
+            "timing.duration_s=2",
+            "--no-plots",
+        ]
+    )
     # the session ended by --max-frames before the level did: as asked, so exit 0, and
     # the summary says it was truncated
     assert code == 0
     assert json.loads((tmp_path / "play" / "summary.json").read_text())["truncated"] is True
     level.unlink()  # the replay uses the recorded content, not the file
-    code = play_main(["replay", str(record), "--headless", "--out", str(tmp_path / "rep"),
-                      "--no-plots"])
+    code = play_main(
+        ["replay", str(record), "--headless", "--out", str(tmp_path / "rep"), "--no-plots"]
+    )
     assert code == 0  # a replay of that truncated session reproduces it
     play_log = (tmp_path / "play" / "log.csv").read_bytes()
     assert play_log == (tmp_path / "rep" / "log.csv").read_bytes()
     assert play_log.count(b"\n") == 1 + 40 * 50 // 60
-    code = play_main(["replay", str(record), "--out", str(tmp_path / "win"), "--no-plots",
-                      "--max-frames", "3"])  # the rest replays headless
+    code = play_main(
+        ["replay", str(record), "--out", str(tmp_path / "win"), "--no-plots", "--max-frames", "3"]
+    )  # the rest replays headless
     assert (tmp_path / "win" / "log.csv").read_bytes() == play_log
     summary = json.loads((tmp_path / "rep" / "summary.json").read_text())
     assert summary["play"]["controller_steps"] == summary["control_steps"]
     assert "recorded ->" in capsys.readouterr().out
 
 
-def test_a_whole_manual_game_from_the_command_line(tmp_path: Path, monkeypatch: Any,
-                                                   capsys: Any) -> None:
+def test_a_whole_manual_game_from_the_command_line(
+    tmp_path: Path, monkeypatch: Any, capsys: Any
+) -> None:
     monkeypatch.setattr(app_module, "RealClock", FixedClock)
-    code = play_main(["play", "paper-line", "--backend", "kinematic", "--manual",
-                      "--set", "timing.duration_s=1", "--max-frames", str(3 * 60 + 80),
-                      "--out", str(tmp_path), "--no-plots", "--name", "ann"])
+    code = play_main(
+        [
+            "play",
+            "paper-line",
+            "--backend",
+            "kinematic",
+            "--manual",
+            "--set",
+            "timing.duration_s=1",
+            "--max-frames",
+            str(3 * 60 + 80),
+            "--out",
+            str(tmp_path),
+            "--no-plots",
+            "--name",
+            "ann",
+        ]
+    )
     assert code in (0, 1)  # 3 s of countdown, then 1 s of driving and the results
     game = json.loads((tmp_path / "game.json").read_text())
     assert game["best"] in CONTROLLERS and game["player"]["name"] == "you"
@@ -490,16 +548,24 @@ from sandbox.play.session import replay_session, replay_matches
 rec = load_recording(Path({str(path)!r}))
 print(replay_matches(replay_session(rec), rec))
 """
-    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
-                          text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "True"
 
 
 def test_drawing_only_what_moves_matches_a_full_redraw(new_app: Any) -> None:
     app = new_app()
-    app.run(90, {0: [down(pygame.K_UP), down(pygame.K_LEFT)], 30: [down(pygame.K_h)],
-                 50: [down(pygame.K_h)], 60: [up(pygame.K_LEFT), down(pygame.K_PLUS, "+")]})
+    app.run(
+        90,
+        {
+            0: [down(pygame.K_UP), down(pygame.K_LEFT)],
+            30: [down(pygame.K_h)],
+            50: [down(pygame.K_h)],
+            60: [up(pygame.K_LEFT), down(pygame.K_PLUS, "+")],
+        },
+    )
     rect = app.scene.rect
     incremental = pygame.surfarray.array3d(app.screen.subsurface(rect)).copy()
     app.scene.invalidate()
@@ -527,7 +593,20 @@ def test_docstring_examples() -> None:
         window,
     )
 
-    for module in (app_mod, draw, game, hud, keyboard, record, session, camera_view, clock,
-                   ghost, scores, view, window):
+    for module in (
+        app_mod,
+        draw,
+        game,
+        hud,
+        keyboard,
+        record,
+        session,
+        camera_view,
+        clock,
+        ghost,
+        scores,
+        view,
+        window,
+    ):
         failed, _ = doctest.testmod(module)
         assert failed == 0, module.__name__

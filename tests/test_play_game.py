@@ -73,8 +73,7 @@ def test_no_countdown_with_the_autopilot_or_in_a_replay(new_app: Any) -> None:
 
 def test_a_game_the_autopilot_helped_is_ranked_apart(new_app: Any) -> None:
     level = make_level(timing={"duration_s": 1.0})
-    app = new_app(make_session(level, manual=True), manual=True, countdown_s=0.0,
-                  compare=rank_game)
+    app = new_app(make_session(level, manual=True), manual=True, countdown_s=0.0, compare=rank_game)
     app.run(80, {0: [down(pygame.K_SPACE)]})  # Space: the autopilot drives every step
     assert app.result is not None and app.result.game is not None
     game = app.result.game
@@ -88,8 +87,7 @@ def test_a_game_the_autopilot_helped_is_ranked_apart(new_app: Any) -> None:
 
 def test_a_game_driven_alone_is_ranked(new_app: Any) -> None:
     level = make_level(timing={"duration_s": 1.0})
-    app = new_app(make_session(level, manual=True), manual=True, countdown_s=0.0,
-                  compare=rank_game)
+    app = new_app(make_session(level, manual=True), manual=True, countdown_s=0.0, compare=rank_game)
     app.run(80, {0: [down(pygame.K_UP)]})
     assert app.result is not None and app.result.game is not None
     assert app.result.game.ranked and app.result.game.player.name == "you"
@@ -100,20 +98,23 @@ def test_a_game_driven_alone_is_ranked(new_app: Any) -> None:
 
 def finish_game(new_app: Any, scores: HighScores, key: int = pygame.K_UP, **kwargs: Any) -> Any:
     level = make_level(timing={"duration_s": 1.0})
-    app = new_app(make_session(level, manual=True), manual=True, countdown_s=0.0,
-                  scores=scores, **kwargs)
+    app = new_app(
+        make_session(level, manual=True), manual=True, countdown_s=0.0, scores=scores, **kwargs
+    )
     app.run(62, {0: [down(key)]})  # 50 steps in 60 frames, the results at the 62nd
     return app
 
 
-def test_a_high_score_asks_for_a_name_and_keeps_the_recording(new_app: Any, tmp_path: Path
-                                                               ) -> None:
+def test_a_high_score_asks_for_a_name_and_keeps_the_recording(new_app: Any, tmp_path: Path) -> None:
     scores = HighScores(tmp_path / "hs")
     app = finish_game(new_app, scores)
     assert app.result is not None and app.entry is not None  # made the (empty) table
     typed = [down(pygame.K_BACKSPACE)] * 20 + [
-        down(pygame.K_z, "Z"), down(pygame.K_o, "o"), down(pygame.K_r, "r"),  # R: no reset
-        down(pygame.K_RETURN)]
+        down(pygame.K_z, "Z"),
+        down(pygame.K_o, "o"),
+        down(pygame.K_r, "r"),  # R: no reset
+        down(pygame.K_RETURN),
+    ]
     app.run(2, {0: typed})
     assert app.entry is None and app.place == 1 and steps(app) == 50
     key = level_key(app.session.level, "kinematic")
@@ -133,8 +134,9 @@ def json_recording(path: Path) -> Any:
     return load_recording(path)
 
 
-def test_tables_are_kept_best_first_and_worse_runs_do_not_enter(new_app: Any,
-                                                                tmp_path: Path) -> None:
+def test_tables_are_kept_best_first_and_worse_runs_do_not_enter(
+    new_app: Any, tmp_path: Path
+) -> None:
     scores = HighScores(tmp_path / "hs")
     for name in ("a", "b"):
         app = finish_game(new_app, scores, player_name=name)
@@ -223,8 +225,9 @@ def test_tab_cycles_the_registry_and_the_plugins_given(new_app: Any) -> None:
 
 
 @pytest.mark.parametrize("desktop", [(1280, 720), (1366, 768), (1280, 800), (3840, 2160)])
-def test_the_window_fits_the_desktop_and_shows_the_whole_panel(desktop: tuple[int, int],
-                                                               new_app: Any) -> None:
+def test_the_window_fits_the_desktop_and_shows_the_whole_panel(
+    desktop: tuple[int, int], new_app: Any
+) -> None:
     size = window_size(desktop)
     assert size[0] <= desktop[0] - 40 and size[1] <= desktop[1] - 110  # title and task bars
     app = new_app(size=size)
@@ -240,20 +243,53 @@ def test_the_window_fits_the_desktop_and_shows_the_whole_panel(desktop: tuple[in
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="X11/Wayland: Linux only")
 def test_no_display_is_one_line_pointing_at_headless_replay(tmp_path: Path) -> None:
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("DISPLAY", "WAYLAND_DISPLAY", "SDL_VIDEODRIVER")}
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("DISPLAY", "WAYLAND_DISPLAY", "SDL_VIDEODRIVER")
+    }
     proc = subprocess.run(
-        [sys.executable, "-m", "sandbox", "play", "paper-line", "--max-frames", "1",
-         "--out", str(tmp_path)], capture_output=True, text=True, env=env, cwd=ROOT,
+        [
+            sys.executable,
+            "-m",
+            "sandbox",
+            "play",
+            "paper-line",
+            "--max-frames",
+            "1",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
         timeout=120,
     )
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "replay --headless" in lines[0] and "display" in lines[0]
     proc = subprocess.run(
-        [sys.executable, "-m", "sandbox", "play", "paper-line", "--max-frames", "2",
-         "--headless", "--backend", "kinematic", "--no-plots", "--out", str(tmp_path)],
-        capture_output=True, text=True, env=env, cwd=ROOT, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "sandbox",
+            "play",
+            "paper-line",
+            "--max-frames",
+            "2",
+            "--headless",
+            "--backend",
+            "kinematic",
+            "--no-plots",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        timeout=120,
     )
     assert proc.returncode == 0, proc.stderr  # ended as asked by --max-frames: exit 0, truncated
     assert (tmp_path / "summary.json").is_file()
@@ -264,8 +300,21 @@ def test_play_video_records_what_the_window_shows(tmp_path: Path, monkeypatch: A
 
     monkeypatch.setattr(app_module, "RealClock", app_module.FixedClock)
     video = tmp_path / "play.mp4"
-    code = play_main(["play", "paper-line", "--backend", "kinematic", "--max-frames", "60",
-                      "--out", str(tmp_path / "o"), "--no-plots", "--video", str(video)])
+    code = play_main(
+        [
+            "play",
+            "paper-line",
+            "--backend",
+            "kinematic",
+            "--max-frames",
+            "60",
+            "--out",
+            str(tmp_path / "o"),
+            "--no-plots",
+            "--video",
+            str(video),
+        ]
+    )
     assert code == 0  # --max-frames ends the session as the user asked
     with av.open(str(video)) as container:
         assert container.streams.video[0].codec_context.name == "h264"
@@ -306,13 +355,26 @@ def test_score_files_stay_in_the_data_folder(tmp_path: Path) -> None:
     assert json.dumps(scores.data.model_dump(mode="json"))
 
 
-def test_the_next_game_races_the_best_run_and_any_recording(tmp_path: Path, monkeypatch: Any,
-                                                            capsys: Any) -> None:
+def test_the_next_game_races_the_best_run_and_any_recording(
+    tmp_path: Path, monkeypatch: Any, capsys: Any
+) -> None:
     monkeypatch.setattr(app_module, "RealClock", app_module.FixedClock)
-    game = ["play", "paper-line", "--backend", "kinematic", "--manual", "--no-compare",
-            "--set", "timing.duration_s=1", "--max-frames", str(3 * 60 + 70), "--no-plots"]
-    assert play_main([*game, "--out", str(tmp_path / "a"), "--name", "ann",
-                      "--record", str(tmp_path / "a.json")]) in (0, 1)
+    game = [
+        "play",
+        "paper-line",
+        "--backend",
+        "kinematic",
+        "--manual",
+        "--no-compare",
+        "--set",
+        "timing.duration_s=1",
+        "--max-frames",
+        str(3 * 60 + 70),
+        "--no-plots",
+    ]
+    assert play_main(
+        [*game, "--out", str(tmp_path / "a"), "--name", "ann", "--record", str(tmp_path / "a.json")]
+    ) in (0, 1)
     built: list[Any] = []
     real = app_module.PlayApp.__init__
 
@@ -323,7 +385,8 @@ def test_the_next_game_races_the_best_run_and_any_recording(tmp_path: Path, monk
     monkeypatch.setattr(app_module.PlayApp, "__init__", spy)
     assert play_main([*game, "--out", str(tmp_path / "b"), "--name", "bob"]) in (0, 1)
     assert built[-1] is not None and built[-1].label == "best: ann"
-    assert play_main([*game, "--out", str(tmp_path / "c"), "--ghost",
-                      str(tmp_path / "a.json"), "--no-scores"]) in (0, 1)
+    assert play_main(
+        [*game, "--out", str(tmp_path / "c"), "--ghost", str(tmp_path / "a.json"), "--no-scores"]
+    ) in (0, 1)
     assert built[-1] is not None and built[-1].label == "a"
     assert "high scores" in capsys.readouterr().out

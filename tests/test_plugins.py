@@ -128,8 +128,12 @@ def test_file_spec_builds_and_runs(plugin_file: Path) -> None:
     ctrl = make_controller(spec(plugin_file, "Straight"), {"wheel_radps": 2.0})
     assert type(ctrl).__name__ == "Straight"
     assert ctrl.params.wheel_radps == 2.0  # type: ignore[attr-defined]
-    result = run_level(short_level(), controller=spec(plugin_file, "Straight"),  # type: ignore[arg-type]
-                       backend="kinematic", plots=False)
+    result = run_level(
+        short_level(),
+        controller=spec(plugin_file, "Straight"),  # type: ignore[arg-type]
+        backend="kinematic",
+        plots=False,
+    )
     assert result.summary["error"] is None
     assert result.summary["controller"] == spec(plugin_file, "Straight")
     assert result.summary["controller_params"] == {"wheel_radps": 4.0}
@@ -155,22 +159,29 @@ def test_module_spec(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
 def _fake_distribution(root: Path, entry_points: str) -> None:
     dist = root / "skidsteer_fake_plugin-1.0.dist-info"
     dist.mkdir()
-    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: skidsteer-fake-plugin\n"
-                                   "Version: 1.0\n")
+    (dist / "METADATA").write_text(
+        "Metadata-Version: 2.1\nName: skidsteer-fake-plugin\nVersion: 1.0\n"
+    )
     (dist / "entry_points.txt").write_text(entry_points)
 
 
 def test_entry_point_spec(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     (tmp_path / "fake_laws.py").write_text(GOOD)
-    _fake_distribution(tmp_path, f"[{ENTRY_POINT_GROUP}]\nstraight = fake_laws:Straight\n"
-                                 "broken = fake_laws:Missing\nfeedforward = fake_laws:NoParams\n")
+    _fake_distribution(
+        tmp_path,
+        f"[{ENTRY_POINT_GROUP}]\nstraight = fake_laws:Straight\n"
+        "broken = fake_laws:Missing\nfeedforward = fake_laws:NoParams\n",
+    )
     monkeypatch.syspath_prepend(str(tmp_path))
     assert type(make_controller("straight")).__name__ == "Straight"
     # a built-in name wins over an entry point that shadows it
     assert type(make_controller("feedforward")).__name__ == "Feedforward"
     assert describe_plugins() == {"broken": "fake_laws:Missing", "straight": "fake_laws:Straight"}
-    with pytest.raises(PluginError, match=r"controller 'broken': loading entry point "
-                                          r"'fake_laws:Missing' failed: AttributeError"):
+    with pytest.raises(
+        PluginError,
+        match=r"controller 'broken': loading entry point "
+        r"'fake_laws:Missing' failed: AttributeError",
+    ):
         make_controller("broken")
     with pytest.raises(UnknownNameError, match="did you mean 'straight'"):
         make_controller("straigt")
@@ -181,10 +192,31 @@ def test_entry_point_through_the_cli(tmp_path: Path) -> None:
     _fake_distribution(tmp_path, f"[{ENTRY_POINT_GROUP}]\nstraight = fake_laws:Straight\n")
     env = dict(os.environ, PYTHONPATH=str(tmp_path), MPLBACKEND="Agg")
     proc = subprocess.run(
-        [sys.executable, "-m", "sandbox", "run", "paper-line", "-c", "straight", "-q",
-         "--no-plots", "--backend", "kinematic", "--duration", "2", "-p", "wheel_radps=3",
-         "--out", str(tmp_path / "out")],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+        [
+            sys.executable,
+            "-m",
+            "sandbox",
+            "run",
+            "paper-line",
+            "-c",
+            "straight",
+            "-q",
+            "--no-plots",
+            "--backend",
+            "kinematic",
+            "--duration",
+            "2",
+            "-p",
+            "wheel_radps=3",
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode in (0, 1), proc.stderr
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["controller"] == "straight"
@@ -195,9 +227,26 @@ def test_example_controller_runs_from_the_cli(tmp_path: Path) -> None:
     """The README's example: skidsteer run levels/paper-circle.toml --controller FILE:CLASS."""
     env = dict(os.environ, MPLBACKEND="Agg")
     proc = subprocess.run(
-        [sys.executable, "-m", "sandbox", "run", "levels/paper-circle.toml",
-         "--controller", EXAMPLE, "--out", str(tmp_path), "--no-plots", "--duration", "20"],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+        [
+            sys.executable,
+            "-m",
+            "sandbox",
+            "run",
+            "levels/paper-circle.toml",
+            "--controller",
+            EXAMPLE,
+            "--out",
+            str(tmp_path),
+            "--no-plots",
+            "--duration",
+            "20",
+        ],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["controller"] == EXAMPLE
@@ -213,8 +262,12 @@ def test_example_controller_recovers_from_a_large_error() -> None:
 
 
 def test_compare_accepts_a_file_spec(plugin_file: Path) -> None:
-    runs = compare([(short_level(), "<test>")], ["feedforward", spec(plugin_file, "NoParams")],  # type: ignore[list-item]
-                   backend="kinematic", progress=False)
+    runs = compare(
+        [(short_level(), "<test>")],
+        ["feedforward", spec(plugin_file, "NoParams")],  # type: ignore[list-item]
+        backend="kinematic",
+        progress=False,
+    )
     assert [r.controller for r in runs] == ["feedforward", spec(plugin_file, "NoParams")]
     assert all(r.summary["error"] is None for r in runs)
 
@@ -232,12 +285,18 @@ def test_helpers() -> None:
 @pytest.mark.parametrize(
     ("cls", "message"),
     [
-        ("Straigth", r"no class 'Straigth' in '.*laws\.py'; did you mean 'Straight'\? "
-                     r"\(classes defined there: .*NoParams"),
+        (
+            "Straigth",
+            r"no class 'Straigth' in '.*laws\.py'; did you mean 'Straight'\? "
+            r"\(classes defined there: .*NoParams",
+        ),
         ("not_a_class", r"'not_a_class' is a int, not a class"),
         ("NoControl", r"class NoControl has no control\(obs\) method"),
-        ("BadSignature", r"BadSignature\.control must accept \(obs\), but its signature is "
-                         r"control\(self\)"),
+        (
+            "BadSignature",
+            r"BadSignature\.control must accept \(obs\), but its signature is "
+            r"control\(self\)",
+        ),
         ("BadParams", r"BadParams\.Params must be a pydantic model"),
         ("RequiredParam", r"Params field\(s\) 'gain' have no default"),
         ("BrokenInit", r"constructing BrokenInit failed: ValueError: no calibration file"),
@@ -275,8 +334,11 @@ def test_missing_file_module_and_syntax_errors(tmp_path: Path) -> None:
         make_controller(f"{bad}:X")
     raising = tmp_path / "raising.py"
     raising.write_text("import no_such_dependency_xyz\n")
-    with pytest.raises(PluginError, match=r"failed: ModuleNotFoundError: No module named "
-                                          r"'no_such_dependency_xyz'"):
+    with pytest.raises(
+        PluginError,
+        match=r"failed: ModuleNotFoundError: No module named "
+        r"'no_such_dependency_xyz'",
+    ):
         make_controller(f"{raising}:X")
     assert not [m for m in sys.modules if "raising" in m and m.startswith("skidsteer_plugin_")]
 
@@ -284,8 +346,11 @@ def test_missing_file_module_and_syntax_errors(tmp_path: Path) -> None:
 def test_module_spec_hints_at_a_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     (tmp_path / "loose.py").write_text(GOOD)
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(PluginError, match=r"no module named 'loose'; did you mean "
-                                          r"loose\.py:Straight\?"):
+    with pytest.raises(
+        PluginError,
+        match=r"no module named 'loose'; did you mean "
+        r"loose\.py:Straight\?",
+    ):
         resolve_controller("loose:Straight")
 
 
@@ -296,9 +361,23 @@ def test_cli_load_faults_are_one_line_exit_2(plugin_file: Path, tmp_path: Path) 
         ("feedfoward", "did you mean 'feedforward'"),
     ]:
         proc = subprocess.run(
-            [sys.executable, "-m", "sandbox", "run", "paper-line", "-c", name, "-q",
-             "--out", str(tmp_path / "o")],
-            cwd=ROOT, capture_output=True, text=True, timeout=300)
+            [
+                sys.executable,
+                "-m",
+                "sandbox",
+                "run",
+                "paper-line",
+                "-c",
+                name,
+                "-q",
+                "--out",
+                str(tmp_path / "o"),
+            ],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert proc.returncode == 2, proc.stderr
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and expected in lines[0], proc.stderr
@@ -320,15 +399,31 @@ def test_is_a_sandbox_error() -> None:
         ("ReturnsTuple", "at t = 0.000 s: expected a TwistCommand or WheelSpeeds, got tuple"),
     ],
 )
-def test_run_faults_name_controller_time_and_problem(plugin_file: Path, cls: str, problem: str,
-                                                     tmp_path: Path) -> None:
+def test_run_faults_name_controller_time_and_problem(
+    plugin_file: Path, cls: str, problem: str, tmp_path: Path
+) -> None:
     name = spec(plugin_file, cls)
-    code = main(["run", "paper-line", "-c", name, "-q", "--no-plots", "--backend", "kinematic",
-                 "--duration", "2", "--out", str(tmp_path)])
+    code = main(
+        [
+            "run",
+            "paper-line",
+            "-c",
+            name,
+            "-q",
+            "--no-plots",
+            "--backend",
+            "kinematic",
+            "--duration",
+            "2",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert code == EXIT_ABORTED
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["error"] == f"controller {name!r} {problem}" or (
-        summary["error"].startswith(f"controller {name!r} ") and problem in summary["error"])
+        summary["error"].startswith(f"controller {name!r} ") and problem in summary["error"]
+    )
     assert (tmp_path / "log.csv").is_file()
 
 

@@ -49,13 +49,21 @@ def test_log_round_trips_through_csv(tmp_path: Path) -> None:
 
 def test_feedforward_follows_exactly_on_ideal_kinematics() -> None:
     """With x_ICRv = 0, no lag and a start on the path, feedforward has no error at all."""
-    raw = merge(BASE_LEVEL, {
-        "robot": {"wheel_time_constant_s": 0.0},
-        "kinematic": {"x_icr_v_m": 0.0},
-        "start": {"x_m": 1.0, "y_m": 0.5, "theta_deg": 0.0},
-    })
-    raw["trajectory"] = {"kind": "circle", "center_m": [1.0, 1.0], "radius_m": 0.5,
-                         "phase_deg": -90.0, "speed_mps": 0.1}
+    raw = merge(
+        BASE_LEVEL,
+        {
+            "robot": {"wheel_time_constant_s": 0.0},
+            "kinematic": {"x_icr_v_m": 0.0},
+            "start": {"x_m": 1.0, "y_m": 0.5, "theta_deg": 0.0},
+        },
+    )
+    raw["trajectory"] = {
+        "kind": "circle",
+        "center_m": [1.0, 1.0],
+        "radius_m": 0.5,
+        "phase_deg": -90.0,
+        "speed_mps": 0.1,
+    }
     level = validate_level(raw)
     result = run_level(level, backend="kinematic", plots=False)
     assert result.summary["max_position_error_m"] < 1e-9
@@ -84,11 +92,16 @@ class _Raises:
 @pytest.mark.parametrize(
     ("controller", "message"), [(_Faulty(), "non-finite"), (_Raises(), "boom")]
 )
-def test_run_failing_midway_keeps_log_and_summary(controller: object, message: str,
-                                                  tmp_path: Path) -> None:
+def test_run_failing_midway_keeps_log_and_summary(
+    controller: object, message: str, tmp_path: Path
+) -> None:
     level = validate_level(BASE_LEVEL)
-    result = run_level(level, controller=controller, backend="kinematic",  # type: ignore[arg-type]
-                       out_dir=tmp_path)
+    result = run_level(
+        level,
+        controller=controller,
+        backend="kinematic",  # type: ignore[arg-type]
+        out_dir=tmp_path,
+    )
     assert result.exit_code == EXIT_ABORTED
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert message in summary["error"]
@@ -109,8 +122,13 @@ class _ResetRaises:
 
 def test_controller_failing_in_reset_still_writes_summary(tmp_path: Path) -> None:
     level = validate_level(BASE_LEVEL)
-    result = run_level(level, controller=_ResetRaises(), backend="kinematic",  # type: ignore[arg-type]
-                       out_dir=tmp_path, plots=False)
+    result = run_level(
+        level,
+        controller=_ResetRaises(),
+        backend="kinematic",  # type: ignore[arg-type]
+        out_dir=tmp_path,
+        plots=False,
+    )
     assert result.exit_code == EXIT_ABORTED
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert "raised in reset" in summary["error"] and "no calibration" in summary["error"]
@@ -126,8 +144,12 @@ class _Float32:
 
 def test_numpy_scalars_are_accepted_as_commands() -> None:
     level = validate_level(BASE_LEVEL)
-    result = run_level(level, controller=_Float32(), backend="kinematic",  # type: ignore[arg-type]
-                       plots=False)
+    result = run_level(
+        level,
+        controller=_Float32(),
+        backend="kinematic",  # type: ignore[arg-type]
+        plots=False,
+    )
     assert result.summary["error"] is None
     assert result.sim.log.columns()["wr_cmd"][0] == 3.5
 

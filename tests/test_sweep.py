@@ -62,7 +62,9 @@ def test_split_and_parse_grid() -> None:
 
 def test_parse_randomize() -> None:
     assert parse_randomize(["start_xy_m=0.1", "mu_scale"]) == {
-        "start_xy_m": 0.1, "mu_scale": RANDOMIZE_OPTIONS["mu_scale"][0]}
+        "start_xy_m": 0.1,
+        "mu_scale": RANDOMIZE_OPTIONS["mu_scale"][0],
+    }
     with pytest.raises(SweepError, match="did you mean 'mu_scale'"):
         parse_randomize(["mu_scal=0.1"])
     with pytest.raises(SweepError, match="expected a number"):
@@ -78,14 +80,18 @@ def test_parse_randomize() -> None:
 
 def test_randomisation_is_deterministic_and_per_option() -> None:
     level = load_level(STONES)
-    options = {"start_xy_m": 0.05, "start_theta_deg": 10.0, "mu_scale": 0.2,
-               "stone_jitter_m": 0.02}
+    options = {"start_xy_m": 0.05, "start_theta_deg": 10.0, "mu_scale": 0.2, "stone_jitter_m": 0.02}
     a = randomize_overrides(level, 7, options)
     assert a == randomize_overrides(level, 7, options)
     assert a != randomize_overrides(level, 8, options)
     keys = [item.partition("=")[0] for item in a]
-    assert keys[:5] == ["start.x_m", "start.y_m", "start.theta_deg", "robot.mu_long",
-                        "robot.mu_lat"]
+    assert keys[:5] == [
+        "start.x_m",
+        "start.y_m",
+        "start.theta_deg",
+        "robot.mu_long",
+        "robot.mu_lat",
+    ]
     assert len(keys) == 5 + 2 * len(level.stones)
     # each option has its own stream: dropping one leaves the others' draws alone
     only_mu = randomize_overrides(level, 7, {"mu_scale": 0.2})
@@ -113,15 +119,24 @@ def test_randomised_start_stays_in_the_arena() -> None:
 
 
 def config(tmp_path: Path | None, **kwargs: Any) -> SweepConfig:
-    base: dict[str, Any] = dict(level_file=CIRCLE, controller="kanayama", seeds=3,
-                                backend="kinematic", duration_s=12.0, out_dir=tmp_path)
+    base: dict[str, Any] = dict(
+        level_file=CIRCLE,
+        controller="kanayama",
+        seeds=3,
+        backend="kinematic",
+        duration_s=12.0,
+        out_dir=tmp_path,
+    )
     base.update(kwargs)
     return SweepConfig(**base)
 
 
 def test_sweep_writes_rows_table_parquet_and_plot(tmp_path: Path) -> None:
-    cfg = config(tmp_path, grid={"param.kx": ["0.5", "2.0"], "trajectory.speed_mps": ["0.1"]},
-                 randomize={"start_xy_m": 0.03})
+    cfg = config(
+        tmp_path,
+        grid={"param.kx": ["0.5", "2.0"], "trajectory.speed_mps": ["0.1"]},
+        randomize={"start_xy_m": 0.03},
+    )
     result = run_sweep(cfg)
     assert result.total == 6 and len(result.rows) == 6 and not result.interrupted
     assert [r["run"] for r in result.rows] == list(range(6))
@@ -143,12 +158,24 @@ def test_sweep_writes_rows_table_parquet_and_plot(tmp_path: Path) -> None:
 
 
 def test_a_row_is_reproduced_by_run_with_its_overrides(tmp_path: Path) -> None:
-    cfg = config(None, seeds=2, randomize={"start_xy_m": 0.05, "start_theta_deg": 20.0},
-                 grid={"param.ky": ["16"]}, first_seed=5)
+    cfg = config(
+        None,
+        seeds=2,
+        randomize={"start_xy_m": 0.05, "start_theta_deg": 20.0},
+        grid={"param.ky": ["16"]},
+        first_seed=5,
+    )
     row = run_sweep(cfg).rows[1]
     level = load_level(CIRCLE, row["overrides"].split())
-    again = run_level(level, controller="kanayama", params={"ky": 16}, backend="kinematic",
-                      seed=row["seed"], duration_s=12.0, plots=False)
+    again = run_level(
+        level,
+        controller="kanayama",
+        params={"ky": 16},
+        backend="kinematic",
+        seed=row["seed"],
+        duration_s=12.0,
+        plots=False,
+    )
     assert row["seed"] == 6
     assert again.summary["rms_position_error_m"] == row["rms_position_error_m"]
     assert again.summary["max_heading_error_rad"] == row["max_heading_error_rad"]
@@ -156,19 +183,33 @@ def test_a_row_is_reproduced_by_run_with_its_overrides(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("method", [None, "spawn"])
 def test_two_workers_give_the_same_rows_as_one(method: str | None) -> None:
-    one = run_sweep(config(None, seeds=4, randomize={"mu_scale": 0.1}, backend="physics",
-                           duration_s=3.0))
-    two = run_sweep(config(None, seeds=4, randomize={"mu_scale": 0.1}, backend="physics",
-                           duration_s=3.0, workers=2, start_method=method))
+    one = run_sweep(
+        config(None, seeds=4, randomize={"mu_scale": 0.1}, backend="physics", duration_s=3.0)
+    )
+    two = run_sweep(
+        config(
+            None,
+            seeds=4,
+            randomize={"mu_scale": 0.1},
+            backend="physics",
+            duration_s=3.0,
+            workers=2,
+            start_method=method,
+        )
+    )
     assert stable(one.rows) == stable(two.rows)
 
 
 @pytest.mark.parametrize("workers", [1, 2])
 def test_batched_sweep_gives_the_same_rows(workers: int) -> None:
     kwargs: dict[str, Any] = dict(
-        level_file=STONES, seeds=5, backend="physics", duration_s=12.0,
+        level_file=STONES,
+        seeds=5,
+        backend="physics",
+        duration_s=12.0,
         randomize={"start_xy_m": 0.03, "mu_scale": 0.1, "stone_jitter_m": 0.02},
-        grid={"param.ky": ["16", "25"]})
+        grid={"param.ky": ["16", "25"]},
+    )
     plain = run_sweep(config(None, **kwargs))
     batched = run_sweep(config(None, batch=3, workers=workers, **kwargs))
     assert stable(plain.rows) == stable(batched.rows)
@@ -177,12 +218,27 @@ def test_batched_sweep_gives_the_same_rows(workers: int) -> None:
 def test_batched_sweep_runs_what_the_explicit_step_refused(tmp_path: Path) -> None:
     # mu up to 1.65 at the default rate: the explicit friction step refused some of these
     # runs; the implicit one runs them all, batched exactly as one by one.
-    cfg = config(tmp_path, seeds=6, backend="physics", duration_s=1.0, batch=4, logs=True,
-                 overrides=["robot.mu_lat=1.1", "robot.mu_long=1.1"], randomize={"mu_scale": 0.5})
+    cfg = config(
+        tmp_path,
+        seeds=6,
+        backend="physics",
+        duration_s=1.0,
+        batch=4,
+        logs=True,
+        overrides=["robot.mu_lat=1.1", "robot.mu_long=1.1"],
+        randomize={"mu_scale": 0.5},
+    )
     result = run_sweep(cfg)
-    plain = run_sweep(config(None, seeds=6, backend="physics", duration_s=1.0,
-                             overrides=["robot.mu_lat=1.1", "robot.mu_long=1.1"],
-                             randomize={"mu_scale": 0.5}))
+    plain = run_sweep(
+        config(
+            None,
+            seeds=6,
+            backend="physics",
+            duration_s=1.0,
+            overrides=["robot.mu_lat=1.1", "robot.mu_long=1.1"],
+            randomize={"mu_scale": 0.5},
+        )
+    )
     assert stable(result.rows) == stable(plain.rows)
     assert not any(r["error"] for r in result.rows)
     assert all((tmp_path / "runs" / f"{r['run']:05d}" / "log.csv").is_file() for r in result.rows)
@@ -193,11 +249,17 @@ def test_batch_needs_the_physics_backend() -> None:
         run_sweep(config(None, batch=4))
 
 
-def test_file_controller_in_worker_processes(tmp_path: Path,
-                                             monkeypatch: pytest.MonkeyPatch) -> None:
+def test_file_controller_in_worker_processes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.chdir(ROOT)
-    cfg = config(tmp_path, controller="examples/my_controller.py:MyController", seeds=2,
-                 workers=2, grid={"param.lookahead_s": ["0.5", "1.5"]})
+    cfg = config(
+        tmp_path,
+        controller="examples/my_controller.py:MyController",
+        seeds=2,
+        workers=2,
+        grid={"param.lookahead_s": ["0.5", "1.5"]},
+    )
     result = run_sweep(cfg)
     assert len(result.rows) == 4
     assert all(r["error"] is None for r in result.rows), result.rows
@@ -205,8 +267,14 @@ def test_file_controller_in_worker_processes(tmp_path: Path,
 
 def test_high_friction_runs_are_rows_without_errors() -> None:
     # Friction scales the explicit step could not take now run: every row has figures.
-    cfg = config(None, seeds=6, backend="physics", duration_s=1.0,
-                 overrides=["robot.mu_lat=1.1", "robot.mu_long=1.1"], randomize={"mu_scale": 0.5})
+    cfg = config(
+        None,
+        seeds=6,
+        backend="physics",
+        duration_s=1.0,
+        overrides=["robot.mu_lat=1.1", "robot.mu_long=1.1"],
+        randomize={"mu_scale": 0.5},
+    )
     result = run_sweep(cfg)
     assert len(result.rows) == 6
     assert not any(r["error"] for r in result.rows)
@@ -229,14 +297,17 @@ def test_bad_input_fails_before_any_run(tmp_path: Path) -> None:
     ("args", "expected"),
     [
         (["paper-circle", "-c", "kanayama", "--randomize", "mu_scael"], "did you mean 'mu_scale'"),
-        (["paper-circle", "-c", "kanayama", "--grid", "robot.mas_kg=1"],
-         "robot.mas_kg: unknown key"),
+        (
+            ["paper-circle", "-c", "kanayama", "--grid", "robot.mas_kg=1"],
+            "robot.mas_kg: unknown key",
+        ),
         (["paper-circle", "-c", "nope.py:X"], "no such file"),
         (["no-such-level"], "no such level file"),
     ],
 )
-def test_cli_bad_input_is_one_line_exit_2(args: list[str], expected: str, tmp_path: Path,
-                                          capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_bad_input_is_one_line_exit_2(
+    args: list[str], expected: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     code = main([*args, "--out", str(tmp_path), "-q"])
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -244,9 +315,28 @@ def test_cli_bad_input_is_one_line_exit_2(args: list[str], expected: str, tmp_pa
 
 
 def test_cli_sweep(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    code = main(["paper-circle", "-c", "kanayama", "--seeds", "2", "--backend", "kinematic",
-                 "--duration", "12", "--grid", "param.kx=1,2", "--randomize", "start_xy_m=0.01",
-                 "--workers", "2", "--out", str(tmp_path), "--no-plots"])
+    code = main(
+        [
+            "paper-circle",
+            "-c",
+            "kanayama",
+            "--seeds",
+            "2",
+            "--backend",
+            "kinematic",
+            "--duration",
+            "12",
+            "--grid",
+            "param.kx=1,2",
+            "--randomize",
+            "start_xy_m=0.01",
+            "--workers",
+            "2",
+            "--out",
+            str(tmp_path),
+            "--no-plots",
+        ]
+    )
     out = capsys.readouterr().out
     assert code in (0, 1)
     assert "param.kx=1" in out and "runs passed" in out
@@ -256,11 +346,31 @@ def test_cli_sweep(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_interrupt_keeps_finished_rows(tmp_path: Path) -> None:
     proc = subprocess.Popen(
-        [sys.executable, "-m", "sandbox.tools.sweep", "paper-circle", "-c", "kanayama", "--seeds",
-         "400", "--backend", "kinematic", "--duration", "20", "--workers", "2", "-q",
-         "--out", str(tmp_path)],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env=dict(os.environ, MPLBACKEND="Agg"))
+        [
+            sys.executable,
+            "-m",
+            "sandbox.tools.sweep",
+            "paper-circle",
+            "-c",
+            "kanayama",
+            "--seeds",
+            "400",
+            "--backend",
+            "kinematic",
+            "--duration",
+            "20",
+            "--workers",
+            "2",
+            "-q",
+            "--out",
+            str(tmp_path),
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ, MPLBACKEND="Agg"),
+    )
     csv_path = tmp_path / "sweep.csv"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
@@ -283,8 +393,7 @@ def test_ray_executor_matches_local() -> None:
     local = run_sweep(config(None, seeds=4, randomize={"start_xy_m": 0.02}))
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
-        remote = run_sweep(config(None, seeds=4, randomize={"start_xy_m": 0.02},
-                                  executor="ray"))
+        remote = run_sweep(config(None, seeds=4, randomize={"start_xy_m": 0.02}, executor="ray"))
     finally:
         ray.shutdown()
     assert stable(local.rows) == stable(remote.rows)

@@ -22,11 +22,13 @@ ROBOT = RobotSpec(mu_long=0.8, mu_lat=0.7, rolling_resistance=0.03)
 # A: the unit square [1, 2] x [1, 2]; B: the right triangle x >= 1.5, y >= 1.5,
 # x + y <= 4 (overlaps A's upper-right quarter, listed later so it wins there);
 # C: an L (concave): [0, 0.6] x [0, 0.2] united with [0, 0.2] x [0, 0.6], clockwise.
-SQUARE = TerrainPatch(points_m=[(1, 1), (2, 1), (2, 2), (1, 2)], mu_long=0.35, mu_lat=0.3,
-                      rolling_resistance=0.01)
+SQUARE = TerrainPatch(
+    points_m=[(1, 1), (2, 1), (2, 2), (1, 2)], mu_long=0.35, mu_lat=0.3, rolling_resistance=0.01
+)
 TRIANGLE = TerrainPatch(points_m=[(1.5, 1.5), (2.5, 1.5), (1.5, 2.5)], mu_long=0.1)
-ELL = TerrainPatch(points_m=[(0, 0), (0, 0.6), (0.2, 0.6), (0.2, 0.2), (0.6, 0.2), (0.6, 0)],
-                   mu_lat=1.5)
+ELL = TerrainPatch(
+    points_m=[(0, 0), (0, 0.6), (0.2, 0.6), (0.2, 0.2), (0.6, 0.2), (0.6, 0)], mu_lat=1.5
+)
 
 ROBOTS = (0.8, 0.7, 0.03)
 CASES = [
@@ -91,9 +93,13 @@ def test_no_patches_gives_the_robots_values() -> None:
 
 
 def test_from_level_reads_terrain_tables() -> None:
-    raw = merge(BASE_LEVEL, {"robot": {"mu_long": 0.9},
-                             "terrain": [{"points_m": [[1, 1], [2, 1], [2, 2], [1, 2], [1, 1]],
-                                          "mu_long": 0.35}]})
+    raw = merge(
+        BASE_LEVEL,
+        {
+            "robot": {"mu_long": 0.9},
+            "terrain": [{"points_m": [[1, 1], [2, 1], [2, 2], [1, 2], [1, 1]], "mu_long": 0.35}],
+        },
+    )
     level = validate_level(raw)
     assert level.terrain[0].points_m == [(1, 1), (2, 1), (2, 2), (1, 2)]  # closing point dropped
     mu_long, _, _ = TerrainMap.from_level(level).coefficients(np.array([[1.5, 1.5], [0.5, 0.5]]))
@@ -107,22 +113,39 @@ def test_polygon_area_sign() -> None:
 
 GOOD = "[[terrain]]\npoints_m = [[1.0, 1.0], [2.0, 1.0], [2.0, 2.0]]\nmu_long = 0.3\n"
 BAD_PATCHES = [
-    ("points_m = [[0.2, 0.2], [0.8, 0.8], [0.8, 0.2], [0.2, 0.8]]",  # a bow tie
-     "terrain[1].points_m", "not simple"),
+    (
+        "points_m = [[0.2, 0.2], [0.8, 0.8], [0.8, 0.2], [0.2, 0.8]]",  # a bow tie
+        "terrain[1].points_m",
+        "not simple",
+    ),
     ("points_m = [[0.2, 0.2], [0.8, 0.8]]", "terrain[1].points_m", "at least 3"),
-    ("points_m = [[0.2, 0.2], [0.8, 0.2], [0.2, 0.2], [0.2, 0.8]]", "terrain[1].points_m",
-     "same point"),
-    ("points_m = [[0.2, 0.2], [0.8, 0.2], [0.8, 0.8], [0.5, 0.2]]",  # a corner on edge 0
-     "terrain[1].points_m", "edges 0 and 2 cross or touch"),
+    (
+        "points_m = [[0.2, 0.2], [0.8, 0.2], [0.2, 0.2], [0.2, 0.8]]",
+        "terrain[1].points_m",
+        "same point",
+    ),
+    (
+        "points_m = [[0.2, 0.2], [0.8, 0.2], [0.8, 0.8], [0.5, 0.2]]",  # a corner on edge 0
+        "terrain[1].points_m",
+        "edges 0 and 2 cross or touch",
+    ),
     ("points_m = [[0.2, 0.2], [0.8, 0.2], [nan, 0.8]]", "terrain[1].points_m[2][0]", "finite"),
-    ("points_m = [[0.2, 0.2], [0.5, 0.5], [0.8, 0.8]]", "terrain[1].points_m",
-     "fold back"),
-    ("points_m = [[0.2, 0.2], [0.8, 0.2], [0.8, 2.9]]", "terrain[1].points_m[2]",
-     "outside the 2.4 x 2.7 m arena"),
-    ("points_m = [[0.2, 0.2], [0.8, 0.2], [0.8, 0.8]]\nmu_lat = -0.1", "terrain[1].mu_lat",
-     "greater than or equal to 0"),
-    ("points_m = [[0.2, 0.2], [0.8, 0.2], [0.8, 0.8]]\nrolling_resistance = -0.01",
-     "terrain[1].rolling_resistance", "greater than or equal to 0"),
+    ("points_m = [[0.2, 0.2], [0.5, 0.5], [0.8, 0.8]]", "terrain[1].points_m", "fold back"),
+    (
+        "points_m = [[0.2, 0.2], [0.8, 0.2], [0.8, 2.9]]",
+        "terrain[1].points_m[2]",
+        "outside the 2.4 x 2.7 m arena",
+    ),
+    (
+        "points_m = [[0.2, 0.2], [0.8, 0.2], [0.8, 0.8]]\nmu_lat = -0.1",
+        "terrain[1].mu_lat",
+        "greater than or equal to 0",
+    ),
+    (
+        "points_m = [[0.2, 0.2], [0.8, 0.2], [0.8, 0.8]]\nrolling_resistance = -0.01",
+        "terrain[1].rolling_resistance",
+        "greater than or equal to 0",
+    ),
     ("points_m = [[0.2, 0.2], [0.8, 0.2], [0.8, 0.8]]\nmu = 0.3", "terrain[1].mu", "unknown key"),
 ]
 
@@ -138,11 +161,12 @@ def _level_with(tmp_path: Path, patch: str) -> Path:
     return path
 
 
-@pytest.mark.parametrize(("patch", "key", "expected"), BAD_PATCHES,
-                         ids=[f"{b[1]}-{b[2]}" for b in BAD_PATCHES])
-def test_bad_patch_exits_2_naming_file_and_key(patch: str, key: str, expected: str,
-                                               tmp_path: Path,
-                                               capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize(
+    ("patch", "key", "expected"), BAD_PATCHES, ids=[f"{b[1]}-{b[2]}" for b in BAD_PATCHES]
+)
+def test_bad_patch_exits_2_naming_file_and_key(
+    patch: str, key: str, expected: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     path = _level_with(tmp_path, patch)
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip()
@@ -165,8 +189,12 @@ def test_bad_patch_from_the_command_line_has_no_traceback(tmp_path: Path) -> Non
 
 # --------------------------------------------------------------------------- drawing
 
-ICE = {"name": "ice", "points_m": [[1.6, 1.0], [2.2, 1.0], [2.2, 1.6], [1.6, 1.6]],
-       "mu_long": 0.1, "mu_lat": 0.1}
+ICE = {
+    "name": "ice",
+    "points_m": [[1.6, 1.0], [2.2, 1.0], [2.2, 1.6], [1.6, 1.6]],
+    "mu_long": 0.1,
+    "mu_lat": 0.1,
+}
 
 
 def test_tints_run_from_blue_ice_to_brown_carpet_and_stay_pale() -> None:
@@ -223,8 +251,10 @@ def test_play_window_paints_the_patch() -> None:
     surface = pygame.Surface((400, 440))
     scene = SceneRenderer(level, np.array([[0.5, 0.5], [1.0, 0.5]]))
     pose = Pose(0.5, 0.5, 0.0)
-    scene.draw(surface, SceneFrame(pose=pose, reference=pose, estimate=None, rocks=[],
-                                   trail=np.zeros((0, 2))))
+    scene.draw(
+        surface,
+        SceneFrame(pose=pose, reference=pose, estimate=None, rocks=[], trail=np.zeros((0, 2))),
+    )
     view = Viewport((0, 0, 400, 440), level.arena.width_m, level.arena.height_m)
     x, y = view.point(1.93, 1.27)  # inside the ice, between grid lines
     expected = tuple(round(255 * c) for c in friction_tint(0.1))

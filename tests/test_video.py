@@ -81,8 +81,20 @@ def test_a_gif_is_held_under_its_size_bound(tmp_path: Path) -> None:
 
 def test_a_run_video_gif_keeps_the_overlay_colours(tmp_path: Path) -> None:
     video = tmp_path / "run.gif"
-    assert main(["run", "paper-circle", "--duration", "3", "-q", "--no-plots",
-                 "--out", str(tmp_path / "o"), "--video", str(video)]) in (0, 1)
+    assert main(
+        [
+            "run",
+            "paper-circle",
+            "--duration",
+            "3",
+            "-q",
+            "--no-plots",
+            "--out",
+            str(tmp_path / "o"),
+            "--video",
+            str(video),
+        ]
+    ) in (0, 1)
     frames = decode(video)
     assert len(frames) == 31  # 10 frames/s over 3 s, and the one at t = 0
     last = frames[-1].reshape(-1, 3).astype(int)
@@ -94,12 +106,31 @@ def test_a_run_video_gif_keeps_the_overlay_colours(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("fmt", ["jpg", "png"])
-def test_frames_are_written_as_asked_and_their_size_printed(fmt: str, tmp_path: Path,
-                                                            capsys: Any) -> None:
+def test_frames_are_written_as_asked_and_their_size_printed(
+    fmt: str, tmp_path: Path, capsys: Any
+) -> None:
     import cv2
 
-    assert main(["frames", "paper-circle", "--out", str(tmp_path), "--duration", "0.5", "-q",
-                 "--format", fmt, "--png-level", "9", "--jpeg-quality", "80"]) == 0
+    assert (
+        main(
+            [
+                "frames",
+                "paper-circle",
+                "--out",
+                str(tmp_path),
+                "--duration",
+                "0.5",
+                "-q",
+                "--format",
+                fmt,
+                "--png-level",
+                "9",
+                "--jpeg-quality",
+                "80",
+            ]
+        )
+        == 0
+    )
     files = sorted(tmp_path.glob(f"frame_*.{fmt}"))
     assert len(files) == 8  # 15 frames/s over 0.5 s, and the one at t = 0
     assert cv2.imread(str(files[0])).shape == (480, 640, 3)

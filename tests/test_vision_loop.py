@@ -51,25 +51,33 @@ def test_latency_compensation_buys_accuracy() -> None:
     level = load_level(LEVELS / "paper-circle-vision.toml")
     plain = run_level(level, controller="icr-smc", plots=False).summary
     ahead = run_level(
-        load_level(LEVELS / "paper-circle-vision.toml",
-                   ["sensor.camera.latency_compensation=true"]),
-        controller="icr-smc", plots=False,
+        load_level(
+            LEVELS / "paper-circle-vision.toml", ["sensor.camera.latency_compensation=true"]
+        ),
+        controller="icr-smc",
+        plots=False,
     ).summary
-    assert ahead["max_position_error_after_settle_m"] < 0.5 * plain[
-        "max_position_error_after_settle_m"]
+    assert (
+        ahead["max_position_error_after_settle_m"]
+        < 0.5 * plain["max_position_error_after_settle_m"]
+    )
 
 
 def test_uncalibrated_camera_costs_centimetres(circle_vision: dict) -> None:
     level = load_level(LEVELS / "paper-circle-vision-uncalibrated.toml")
     s = run_level(level, plots=False).summary
-    assert s["max_position_error_after_settle_m"] > 3 * circle_vision[
-        "max_position_error_after_settle_m"]
+    assert (
+        s["max_position_error_after_settle_m"]
+        > 3 * circle_vision["max_position_error_after_settle_m"]
+    )
 
 
 def test_robot_out_of_view_holds_the_estimate_and_flags_it() -> None:
     # Point the camera at empty floor next to the arena: the robot is never seen.
-    level = load_level(LEVELS / "paper-circle-vision.toml",
-                       ["sensor.camera.position_x_m=9.0", "sensor.camera.calibration=none"])
+    level = load_level(
+        LEVELS / "paper-circle-vision.toml",
+        ["sensor.camera.position_x_m=9.0", "sensor.camera.calibration=none"],
+    )
     result = run_level(level, controller="feedforward", duration_s=2.0, plots=False)
     s = result.summary
     assert s["error"] is None
@@ -81,8 +89,9 @@ def test_robot_out_of_view_holds_the_estimate_and_flags_it() -> None:
     assert np.all(c["x_est"] == c["x_est"][0])  # held at the start pose
 
 
-def test_calibrate_then_reference_the_file_from_a_level(tmp_path: Path,
-                                                        capsys: pytest.CaptureFixture[str]) -> None:
+def test_calibrate_then_reference_the_file_from_a_level(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     cal = tmp_path / "cams" / "cal.json"
     assert main(["calibrate", "paper-circle-vision", "--out", str(cal)]) == 0
     out = capsys.readouterr().out
@@ -93,9 +102,12 @@ def test_calibrate_then_reference_the_file_from_a_level(tmp_path: Path,
     level_file = tmp_path / "mine.toml"
     # The ideal camera the 2 cm bound was set for: the file's plumbing is under test here,
     # not the webcam's effects (those have their own tests).
-    level_file.write_text((LEVELS / "paper-circle-vision.toml").read_text().replace(
-        'calibration = "auto"', 'calibration = "cams/cal.json"').replace(
-        'preset = "webcam"', 'preset = "ideal"'))
+    level_file.write_text(
+        (LEVELS / "paper-circle-vision.toml")
+        .read_text()
+        .replace('calibration = "auto"', 'calibration = "cams/cal.json"')
+        .replace('preset = "webcam"', 'preset = "ideal"')
+    )
     level = load_level(level_file)
     assert Path(level.sensor.camera.calibration) == cal
     s = run_level(level, duration_s=12.0, plots=False).summary
@@ -104,15 +116,20 @@ def test_calibrate_then_reference_the_file_from_a_level(tmp_path: Path,
 
 def test_missing_calibration_file_is_a_clear_error(tmp_path: Path) -> None:
     level_file = tmp_path / "mine.toml"
-    level_file.write_text((LEVELS / "paper-circle-vision.toml").read_text().replace(
-        'calibration = "auto"', 'calibration = "nope.json"'))
+    level_file.write_text(
+        (LEVELS / "paper-circle-vision.toml")
+        .read_text()
+        .replace('calibration = "auto"', 'calibration = "nope.json"')
+    )
     code = main(["run", str(level_file), "-q"])
     assert code == 2
 
 
 def test_frames_writes_pngs_and_true_poses(tmp_path: Path) -> None:
-    assert main(["frames", "paper-circle-stones", "--out", str(tmp_path), "--duration", "2",
-                 "-q"]) == 0
+    assert (
+        main(["frames", "paper-circle-stones", "--out", str(tmp_path), "--duration", "2", "-q"])
+        == 0
+    )
     with (tmp_path / "frames.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     assert len(rows) == 2 * 15 + 1
@@ -122,16 +139,29 @@ def test_frames_writes_pngs_and_true_poses(tmp_path: Path) -> None:
     assert all(b > a for a, b in itertools.pairwise(times))
     # Captured at k / fps and delivered one frame later (the level's camera: latency 1).
     assert times == [pytest.approx(k / 15) for k in range(len(rows))]
-    assert [float(r["t_delivery"]) for r in rows] == [pytest.approx((k + 1) / 15)
-                                                      for k in range(len(rows))]
+    assert [float(r["t_delivery"]) for r in rows] == [
+        pytest.approx((k + 1) / 15) for k in range(len(rows))
+    ]
     assert float(rows[0]["x"]) == pytest.approx(1.2)
 
 
 @pytest.mark.parametrize("suffix", [".mp4", ".gif"])
 def test_video_is_written(suffix: str, tmp_path: Path) -> None:
     video = tmp_path / f"run{suffix}"
-    code = main(["run", "paper-circle", "--duration", "3", "-q", "--no-plots",
-                 "--out", str(tmp_path / "o"), "--video", str(video)])
+    code = main(
+        [
+            "run",
+            "paper-circle",
+            "--duration",
+            "3",
+            "-q",
+            "--no-plots",
+            "--out",
+            str(tmp_path / "o"),
+            "--video",
+            str(video),
+        ]
+    )
     assert code in (0, 1)
     assert video.stat().st_size > 10_000
     if suffix == ".mp4":
@@ -145,5 +175,19 @@ def test_video_is_written(suffix: str, tmp_path: Path) -> None:
 
 
 def test_bad_video_suffix_exits_2(tmp_path: Path) -> None:
-    assert main(["run", "paper-circle", "--duration", "1", "-q", "--out", str(tmp_path),
-                 "--video", str(tmp_path / "run.avi")]) == 2
+    assert (
+        main(
+            [
+                "run",
+                "paper-circle",
+                "--duration",
+                "1",
+                "-q",
+                "--out",
+                str(tmp_path),
+                "--video",
+                str(tmp_path / "run.avi"),
+            ]
+        )
+        == 2
+    )

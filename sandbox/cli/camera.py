@@ -26,18 +26,21 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     fit.save(out)
     k = fit.camera_matrix
-    print(f"calibrated from {fit.n_views} rendered checkerboard views "
-          f"({fit.frames_averaged} frames averaged each); reprojection RMS {fit.rms_px:.3f} px, "
-          f"corners in {100 * fit.coverage:.0f} % of the image")
+    print(
+        f"calibrated from {fit.n_views} rendered checkerboard views "
+        f"({fit.frames_averaged} frames averaged each); reprojection RMS {fit.rms_px:.3f} px, "
+        f"corners in {100 * fit.coverage:.0f} % of the image"
+    )
     print(f"  {'':>6} {'model':>10} {'recovered':>10}")
     for name, true, found in (
-        ("fx", camera.focal_px, k[0][0]), ("fy", camera.focal_px, k[1][1]),
+        ("fx", camera.focal_px, k[0][0]),
+        ("fy", camera.focal_px, k[1][1]),
         ("cx", camera.principal_x_px or (camera.width_px - 1) / 2, k[0][2]),
         ("cy", camera.principal_y_px or (camera.height_px - 1) / 2, k[1][2]),
         *zip(("k1", "k2", "p1", "p2", "k3"), camera.distortion, fit.dist_coeffs, strict=True),
     ):
         print(f"  {name:>6} {true:>10.5g} {found:>10.5g}")
-    print(f"-> {out}  (reference it from a level: [sensor.camera] calibration = \"{out}\")")
+    print(f'-> {out}  (reference it from a level: [sensor.camera] calibration = "{out}")')
     return 0
 
 
@@ -53,8 +56,7 @@ def cmd_frames(args: argparse.Namespace) -> int:
     from sandbox.sim.simulation import Simulation
     from sandbox.world.level import load_level
 
-    fmt = FrameFormat(kind=args.format, png_level=args.png_level,
-                      jpeg_quality=args.jpeg_quality)
+    fmt = FrameFormat(kind=args.format, png_level=args.png_level, jpeg_quality=args.jpeg_quality)
     path = resolve_level(args.level)
     level = load_level(path, args.set or [])
     out = check_out_dir(Path(args.out))
@@ -62,8 +64,11 @@ def cmd_frames(args: argparse.Namespace) -> int:
     ctrl = make_controller(name, controller_parameters(level, name, parse_params(args.param or [])))
     sim = Simulation(level, backend=args.backend, seed=args.seed, duration_s=args.duration)
     # The level's own sensor when it is the camera; else a camera watching alongside.
-    watcher = None if isinstance(sim.sensor, VisionSensor) else VisionSensor(
-        level, level.sensor.camera, np.random.default_rng(sim.seed))
+    watcher = (
+        None
+        if isinstance(sim.sensor, VisionSensor)
+        else VisionSensor(level, level.sensor.camera, np.random.default_rng(sim.seed))
+    )
     sensor = sim.sensor if isinstance(sim.sensor, VisionSensor) else watcher
     assert sensor is not None
     sink = FrameSink(out, fmt.kind, fmt.imwrite_params())
@@ -82,6 +87,8 @@ def cmd_frames(args: argparse.Namespace) -> int:
     finally:
         sink.close()
     cam = level.sensor.camera
-    print(f"{sink.count} {fmt.kind.upper()} frames ({cam.width_px} x {cam.height_px} px, "
-          f"{cam.fps:g} fps, {sink.bytes_written / 1e6:.1f} MB) and frames.csv -> {out}")
+    print(
+        f"{sink.count} {fmt.kind.upper()} frames ({cam.width_px} x {cam.height_px} px, "
+        f"{cam.fps:g} fps, {sink.bytes_written / 1e6:.1f} MB) and frames.csv -> {out}"
+    )
     return 0

@@ -30,23 +30,52 @@ def add_leaderboard_command(sub: Any) -> argparse.ArgumentParser:
         "by failed runs, then by the mean over levels of their RMS error relative to "
         f"kanayama's. `{DEFAULT_COMMAND}` regenerates docs/leaderboard.md.",
     )
-    board.add_argument("levels", nargs="*", metavar="LEVEL",
-                       help="level files or names (default: every shipped level)")
-    board.add_argument("--controllers", "-c", metavar="A,B,C",
-                       help="comma-separated names or FILE.py:CLASS / MODULE:CLASS specs "
-                       "(default: every registered controller); kanayama is always added")
-    board.add_argument("--seeds", "-n", type=int, default=1, metavar="N",
-                       help="seeds 0..N-1 per level and controller (default 1)")
-    board.add_argument("--backend", "-b", default="physics",
-                       help="physics (default) or kinematic")
-    board.add_argument("--duration", type=float, metavar="S",
-                       help="run length [s] (default: each level's)")
-    board.add_argument("--workers", "-j", type=int, default=os.cpu_count() or 1, metavar="K",
-                       help="worker processes (default: one per core)")
-    board.add_argument("--executor", choices=("local", "ray"), default="local",
-                       help="local processes (default) or a Ray cluster")
-    board.add_argument("--out", "-o", default="runs/leaderboard", metavar="DIR",
-                       help="output folder (default: runs/leaderboard)")
+    board.add_argument(
+        "levels",
+        nargs="*",
+        metavar="LEVEL",
+        help="level files or names (default: every shipped level)",
+    )
+    board.add_argument(
+        "--controllers",
+        "-c",
+        metavar="A,B,C",
+        help="comma-separated names or FILE.py:CLASS / MODULE:CLASS specs "
+        "(default: every registered controller); kanayama is always added",
+    )
+    board.add_argument(
+        "--seeds",
+        "-n",
+        type=int,
+        default=1,
+        metavar="N",
+        help="seeds 0..N-1 per level and controller (default 1)",
+    )
+    board.add_argument("--backend", "-b", default="physics", help="physics (default) or kinematic")
+    board.add_argument(
+        "--duration", type=float, metavar="S", help="run length [s] (default: each level's)"
+    )
+    board.add_argument(
+        "--workers",
+        "-j",
+        type=int,
+        default=os.cpu_count() or 1,
+        metavar="K",
+        help="worker processes (default: one per core)",
+    )
+    board.add_argument(
+        "--executor",
+        choices=("local", "ray"),
+        default="local",
+        help="local processes (default) or a Ray cluster",
+    )
+    board.add_argument(
+        "--out",
+        "-o",
+        default="runs/leaderboard",
+        metavar="DIR",
+        help="output folder (default: runs/leaderboard)",
+    )
     board.add_argument("--no-plots", action="store_true", help="skip the heatmap")
     board.add_argument("--quiet", "-q", action="store_true", help="no progress bar or table")
     board.set_defaults(func=cmd_leaderboard)
@@ -70,8 +99,11 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise SweepError(f"--workers: expected at least 1, got {args.workers}")
     paths = [resolve_level(a) for a in args.levels] if args.levels else shipped_levels()
-    names = ([c.strip() for c in args.controllers.split(",") if c.strip()]
-             if args.controllers else list(CONTROLLERS))
+    names = (
+        [c.strip() for c in args.controllers.split(",") if c.strip()]
+        if args.controllers
+        else list(CONTROLLERS)
+    )
     if REFERENCE not in names:
         names.insert(0, REFERENCE)
     jobs: list[SweepJob] = []
@@ -85,8 +117,21 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
         for name in names:  # bad specs or parameters fail here, before any run
             make_controller(portable_spec(name), controller_parameters(level, name, None))
             for seed in range(args.seeds):
-                jobs.append(SweepJob(len(jobs), raw, str(path), name, portable_spec(name), {},
-                                     {}, seed, {}, args.backend, args.duration))
+                jobs.append(
+                    SweepJob(
+                        len(jobs),
+                        raw,
+                        str(path),
+                        name,
+                        portable_spec(name),
+                        {},
+                        {},
+                        seed,
+                        {},
+                        args.backend,
+                        args.duration,
+                    )
+                )
                 meta.append((level.name, name))
     rows, stop = execute_jobs(jobs, workers=args.workers, executor=args.executor)
     found: dict[int, dict[str, Any]] = {}
@@ -101,34 +146,54 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
             if bar is not None:
                 bar.update(1)
     except KeyboardInterrupt:
-        print(f"skidsteer: interrupted: {len(found)} of {len(jobs)} runs finished; "
-              "nothing written", file=sys.stderr)
+        print(
+            f"skidsteer: interrupted: {len(found)} of {len(jobs)} runs finished; nothing written",
+            file=sys.stderr,
+        )
         return 130
     finally:
         stop()
         if bar is not None:
             bar.close()
     board_runs = [
-        BoardRun(meta[i][0], meta[i][1], jobs[i].seed, row.get("rms_position_error_m"),
-                 row.get("max_position_error_after_settle_m"), bool(row.get("passed")),
-                 row.get("error"))
+        BoardRun(
+            meta[i][0],
+            meta[i][1],
+            jobs[i].seed,
+            row.get("rms_position_error_m"),
+            row.get("max_position_error_after_settle_m"),
+            bool(row.get("passed")),
+            row.get("error"),
+        )
         for i, row in sorted(found.items())
     ]
     command = DEFAULT_COMMAND if _is_default(args) else "skidsteer " + shlex.join(sys.argv[1:])
-    board, files = write_leaderboard(board_runs, Path(args.out), backend=args.backend,
-                                     seeds=args.seeds, command=command,
-                                     plots=not args.no_plots)
+    board, files = write_leaderboard(
+        board_runs,
+        Path(args.out),
+        backend=args.backend,
+        seeds=args.seeds,
+        command=command,
+        plots=not args.no_plots,
+    )
     if not args.quiet:
         for s in board:
             score = "n/a" if s.score is None else f"{s.score:.2f}"
-            print(f"{s.rank:>3}. {s.controller:<28} score {score:>6}  "
-                  f"passed {s.runs - s.failed}/{s.runs}")
+            print(
+                f"{s.rank:>3}. {s.controller:<28} score {score:>6}  "
+                f"passed {s.runs - s.failed}/{s.runs}"
+            )
         print(f"-> {', '.join(str(f) for f in files)}")
     return 0 if all(r.passed for r in board_runs) else 1
 
 
 def _is_default(args: argparse.Namespace) -> bool:
     """Whether these are the options of the documented regeneration command."""
-    return (not args.levels and not args.controllers and args.seeds == 1
-            and args.backend == "physics" and args.duration is None
-            and Path(args.out) == Path("docs"))
+    return (
+        not args.levels
+        and not args.controllers
+        and args.seeds == 1
+        and args.backend == "physics"
+        and args.duration is None
+        and Path(args.out) == Path("docs")
+    )

@@ -56,8 +56,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         params, backend = parse_params(args.param or []), args.backend
         seed, duration = args.seed, args.duration
     label = controller_label(controller)
-    out = check_out_dir(Path(args.out) if args.out else Path("runs") / safe_name(
-        f"{level.name}-{label}-{backend}" + ("-rerun" if args.from_summary else "")))
+    out = check_out_dir(
+        Path(args.out)
+        if args.out
+        else Path("runs")
+        / safe_name(f"{level.name}-{label}-{backend}" + ("-rerun" if args.from_summary else ""))
+    )
     result = run_level(
         level,
         controller=controller,
@@ -173,8 +177,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     seeds = list(range(args.seeds)) if args.seeds else None
     command = "skidsteer compare " + " ".join(shlex.quote(a) for a in sys.argv[2:])
     try:
-        runs = compare(levels, names, backend=args.backend, seeds=seeds,
-                       params=params, progress=not args.quiet)
+        runs = compare(
+            levels, names, backend=args.backend, seeds=seeds, params=params, progress=not args.quiet
+        )
     except CompareInterrupted as stop:  # keep the finished rows; plots would take too long
         write_comparison(stop.runs, out, args.backend, command, junit, plots=False)
         raise KeyboardInterrupt(
@@ -187,8 +192,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
         print((out / "comparison.md").read_text(encoding="utf-8"))
         print(f"{len(runs) - len(failed)}/{len(runs)} runs passed -> {out}")
     for run in crashed:
-        print(f"skidsteer: error: {run.level} {run.controller} seed {run.seed}: "
-              f"{run.summary['error']}", file=sys.stderr)
+        print(
+            f"skidsteer: error: {run.level} {run.controller} seed {run.seed}: "
+            f"{run.summary['error']}",
+            file=sys.stderr,
+        )
     return 3 if crashed else 1 if failed else 0
 
 
@@ -213,22 +221,34 @@ def build_parser() -> argparse.ArgumentParser:
         "they do not, 2 on bad input, 3 when the run stopped early.",
     )
     add_run_options(run, level_optional=True)
-    run.add_argument("--from", dest="from_summary", metavar="SUMMARY",
-                     help="rerun a run from its summary.json (level, controller, parameters, "
-                     "backend, seed and duration as recorded): the same log, bit for bit")
+    run.add_argument(
+        "--from",
+        dest="from_summary",
+        metavar="SUMMARY",
+        help="rerun a run from its summary.json (level, controller, parameters, "
+        "backend, seed and duration as recorded): the same log, bit for bit",
+    )
     run.add_argument("--out", "-o", metavar="DIR", help="output folder (default: runs/NAME)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    run.add_argument("--video", metavar="FILE", help="record the overhead camera's view "
-                     "(.mp4 or .gif), with the reference and the path drawn")
+    run.add_argument(
+        "--video",
+        metavar="FILE",
+        help="record the overhead camera's view "
+        "(.mp4 or .gif), with the reference and the path drawn",
+    )
     run.add_argument("--quiet", "-q", action="store_true", help="no progress bar or summary")
     run.set_defaults(func=cmd_run)
 
-    lst = sub.add_parser("list", help="list levels, controllers and backends",
-                         description="List the shipped levels, controllers and backends.")
+    lst = sub.add_parser(
+        "list",
+        help="list levels, controllers and backends",
+        description="List the shipped levels, controllers and backends.",
+    )
     lst.set_defaults(func=cmd_list)
 
     schema = sub.add_parser(
-        "schema", help="print the level file schema as JSON Schema",
+        "schema",
+        help="print the level file schema as JSON Schema",
         description="Print the level schema as JSON Schema (for editors that complete TOML), "
         "or as the Markdown reference with --markdown.",
     )
@@ -243,17 +263,37 @@ def build_parser() -> argparse.ArgumentParser:
         "level. Exit code 1 when any run fails its level's pass criteria.",
     )
     cmp_.add_argument("levels", nargs="*", metavar="LEVEL", help="level files or names")
-    cmp_.add_argument("--controllers", "-c", required=True, metavar="A,B,C",
-                      help="comma-separated controller names")
+    cmp_.add_argument(
+        "--controllers",
+        "-c",
+        required=True,
+        metavar="A,B,C",
+        help="comma-separated controller names",
+    )
     cmp_.add_argument("--backend", "-b", default="physics", help="physics (default) or kinematic")
-    cmp_.add_argument("--seeds", type=int_at_least(1, 1_000_000), metavar="N",
-                      help="run seeds 0..N-1 (default: each level's own seed)")
-    cmp_.add_argument("--param", "-p", action="append", metavar="NAME=VALUE",
-                      help="a parameter for every controller")
-    cmp_.add_argument("--set", action="append", metavar="KEY=VALUE",
-                      help="override a field of every level")
-    cmp_.add_argument("--out", "-o", default="runs/compare", metavar="DIR",
-                      help="output folder (default: runs/compare)")
+    cmp_.add_argument(
+        "--seeds",
+        type=int_at_least(1, 1_000_000),
+        metavar="N",
+        help="run seeds 0..N-1 (default: each level's own seed)",
+    )
+    cmp_.add_argument(
+        "--param",
+        "-p",
+        action="append",
+        metavar="NAME=VALUE",
+        help="a parameter for every controller",
+    )
+    cmp_.add_argument(
+        "--set", action="append", metavar="KEY=VALUE", help="override a field of every level"
+    )
+    cmp_.add_argument(
+        "--out",
+        "-o",
+        default="runs/compare",
+        metavar="DIR",
+        help="output folder (default: runs/compare)",
+    )
     cmp_.add_argument("--junit", metavar="FILE", help="also write a JUnit XML report")
     cmp_.add_argument("--quiet", "-q", action="store_true", help="no progress bar or table")
     cmp_.set_defaults(func=cmd_compare)
@@ -265,13 +305,23 @@ def build_parser() -> argparse.ArgumentParser:
         "and fit y_ICRl, y_ICRr, x_ICRv (Martinez et al. 2005) and chi = (y_ICRl - y_ICRr)/d.",
     )
     ident.add_argument("level", nargs="?", help="a level file or name (default: the RP6)")
-    ident.add_argument("--set", action="append", metavar="KEY=VALUE",
-                       help="override a level field, e.g. robot.mu_lat=1.2")
-    ident.add_argument("--speed", type=float, metavar="M_PER_S",
-                       help="fit at this belt speed [m/s] (default: the level's reference "
-                       "speeds and turn rates)")
-    ident.add_argument("--json", action="store_true",
-                       help="print JSON, with the ICRs over a grid of speeds and turn radii")
+    ident.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a level field, e.g. robot.mu_lat=1.2",
+    )
+    ident.add_argument(
+        "--speed",
+        type=float,
+        metavar="M_PER_S",
+        help="fit at this belt speed [m/s] (default: the level's reference speeds and turn rates)",
+    )
+    ident.add_argument(
+        "--json",
+        action="store_true",
+        help="print JSON, with the ICRs over a grid of speeds and turn radii",
+    )
     ident.set_defaults(func=cmd_identify)
 
     cal = sub.add_parser(
@@ -282,14 +332,23 @@ def build_parser() -> argparse.ArgumentParser:
         "level can reference ([sensor.camera] calibration = FILE).",
     )
     cal.add_argument("level", nargs="?", help="a level file or name (default: the default camera)")
-    cal.add_argument("--out", "-o", default="calibration.json", metavar="FILE",
-                     help="calibration file to write (default: calibration.json)")
-    cal.add_argument("--views", type=int_at_least(1, 1000), default=16,
-                     help="held board views (default 16)")
-    cal.add_argument("--seed", type=seed_type, default=0,
-                     help="seed of the board poses and noise")
-    cal.add_argument("--set", action="append", metavar="KEY=VALUE",
-                     help="override a level field, e.g. sensor.camera.distortion=[-0.3,0.1,0,0,0]")
+    cal.add_argument(
+        "--out",
+        "-o",
+        default="calibration.json",
+        metavar="FILE",
+        help="calibration file to write (default: calibration.json)",
+    )
+    cal.add_argument(
+        "--views", type=int_at_least(1, 1000), default=16, help="held board views (default 16)"
+    )
+    cal.add_argument("--seed", type=seed_type, default=0, help="seed of the board poses and noise")
+    cal.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a level field, e.g. sensor.camera.distortion=[-0.3,0.1,0,0,0]",
+    )
     cal.set_defaults(func=cmd_calibrate)
 
     frm = sub.add_parser(
@@ -303,12 +362,22 @@ def build_parser() -> argparse.ArgumentParser:
     add_run_options(frm)
     frm.add_argument("--out", "-o", required=True, metavar="DIR", help="output folder")
     frm.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
-    frm.add_argument("--format", choices=("png", "jpg"), default="png",
-                     help="frame files: png (lossless, default) or jpg (about 8x smaller)")
-    frm.add_argument("--png-level", type=int, default=3, metavar="0-9",
-                     help="PNG compression level: 0 fastest/largest, 9 smallest (default 3)")
-    frm.add_argument("--jpeg-quality", type=int, default=90, metavar="1-100",
-                     help="JPEG quality (default 90)")
+    frm.add_argument(
+        "--format",
+        choices=("png", "jpg"),
+        default="png",
+        help="frame files: png (lossless, default) or jpg (about 8x smaller)",
+    )
+    frm.add_argument(
+        "--png-level",
+        type=int,
+        default=3,
+        metavar="0-9",
+        help="PNG compression level: 0 fastest/largest, 9 smallest (default 3)",
+    )
+    frm.add_argument(
+        "--jpeg-quality", type=int, default=90, metavar="1-100", help="JPEG quality (default 90)"
+    )
     frm.set_defaults(func=cmd_frames)
 
     from sandbox.cli.baseline import add_baseline_command

@@ -103,19 +103,29 @@ def print_summary(summary: dict[str, Any], out: Path) -> None:
 
 def add_run_options(parser: argparse.ArgumentParser, level_optional: bool = False) -> None:
     """LEVEL and the options of every command that runs one level (run, frames, play)."""
-    parser.add_argument("level", nargs="?" if level_optional else None,
-                        help="a level file, or the name of a shipped level")
-    parser.add_argument("--controller", "-c", help="controller (default: the level's): a "
-                        "registered name, path/to/file.py:Class or package.module:Class")
-    parser.add_argument("--param", "-p", action="append", metavar="NAME=VALUE",
-                        help="controller parameter")
-    parser.add_argument("--backend", "-b", default="physics",
-                        help="physics (default) or kinematic")
-    parser.add_argument("--seed", type=seed_type,
-                        help="random seed, 0 .. 2**63-1 (default: the level's)")
+    parser.add_argument(
+        "level",
+        nargs="?" if level_optional else None,
+        help="a level file, or the name of a shipped level",
+    )
+    parser.add_argument(
+        "--controller",
+        "-c",
+        help="controller (default: the level's): a "
+        "registered name, path/to/file.py:Class or package.module:Class",
+    )
+    parser.add_argument(
+        "--param", "-p", action="append", metavar="NAME=VALUE", help="controller parameter"
+    )
+    parser.add_argument("--backend", "-b", default="physics", help="physics (default) or kinematic")
+    parser.add_argument(
+        "--seed", type=seed_type, help="random seed, 0 .. 2**63-1 (default: the level's)"
+    )
     parser.add_argument("--duration", type=positive_float, metavar="S", help="run length [s]")
     parser.add_argument(
-        "--set", action="append", metavar="KEY=VALUE",
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
         help="override a level field by dotted path, e.g. robot.com_offset_x_m=0.02",
     )
 

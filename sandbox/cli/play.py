@@ -50,29 +50,45 @@ def add_play_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
     from sandbox.cli.options import add_run_options
 
     add_run_options(play)
-    play.add_argument("--manual", action="store_true",
-                      help="play it yourself: autopilot off, ranked against the controllers")
+    play.add_argument(
+        "--manual",
+        action="store_true",
+        help="play it yourself: autopilot off, ranked against the controllers",
+    )
     play.add_argument("--record", metavar="FILE", help="record the session's inputs (JSON)")
-    play.add_argument("--max-frames", type=int, metavar="N",
-                      help="end the session after N frames (automation)")
-    play.add_argument("--speed", type=float, default=1.0, metavar="X",
-                      help="initial simulation speed (default 1: real time)")
-    play.add_argument("--out", "-o", metavar="DIR",
-                      help="output folder (default: runs/play-LEVEL)")
+    play.add_argument(
+        "--max-frames", type=int, metavar="N", help="end the session after N frames (automation)"
+    )
+    play.add_argument(
+        "--speed",
+        type=float,
+        default=1.0,
+        metavar="X",
+        help="initial simulation speed (default 1: real time)",
+    )
+    play.add_argument("--out", "-o", metavar="DIR", help="output folder (default: runs/play-LEVEL)")
     play.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    play.add_argument("--no-compare", action="store_true",
-                      help="do not run the controllers to rank a game")
-    play.add_argument("--headless", action="store_true",
-                      help="no visible window (SDL's dummy driver; for scripts)")
-    play.add_argument("--video", metavar="FILE",
-                      help="record what the window shows: .mp4 (H.264) or .gif")
-    play.add_argument("--ghost", metavar="FILE",
-                      help="race a recording (--record FILE) of this level, drawn faintly "
-                      "(a --manual game races the level's best run by default)")
-    play.add_argument("--name", metavar="NAME",
-                      help="enter a high score under NAME without asking")
-    play.add_argument("--no-scores", action="store_true",
-                      help="keep no high scores and race no ghost by default")
+    play.add_argument(
+        "--no-compare", action="store_true", help="do not run the controllers to rank a game"
+    )
+    play.add_argument(
+        "--headless",
+        action="store_true",
+        help="no visible window (SDL's dummy driver; for scripts)",
+    )
+    play.add_argument(
+        "--video", metavar="FILE", help="record what the window shows: .mp4 (H.264) or .gif"
+    )
+    play.add_argument(
+        "--ghost",
+        metavar="FILE",
+        help="race a recording (--record FILE) of this level, drawn faintly "
+        "(a --manual game races the level's best run by default)",
+    )
+    play.add_argument("--name", metavar="NAME", help="enter a high score under NAME without asking")
+    play.add_argument(
+        "--no-scores", action="store_true", help="keep no high scores and race no ghost by default"
+    )
     play.set_defaults(func=cmd_play)
 
     replay = sub.add_parser(
@@ -85,15 +101,28 @@ def add_play_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) 
     )
     replay.add_argument("file", help="a recording written by `skidsteer play --record`")
     replay.add_argument("--headless", action="store_true", help="no window")
-    replay.add_argument("--out", "-o", metavar="DIR",
-                        help="output folder (default: runs/replay-LEVEL)")
-    replay.add_argument("--max-frames", type=int, metavar="N",
-                        help="close the window after N frames (the rest replays headless)")
-    replay.add_argument("--speed", type=float, default=1.0, metavar="X",
-                        help="initial simulation speed in the window (default 1)")
+    replay.add_argument(
+        "--out", "-o", metavar="DIR", help="output folder (default: runs/replay-LEVEL)"
+    )
+    replay.add_argument(
+        "--max-frames",
+        type=int,
+        metavar="N",
+        help="close the window after N frames (the rest replays headless)",
+    )
+    replay.add_argument(
+        "--speed",
+        type=float,
+        default=1.0,
+        metavar="X",
+        help="initial simulation speed in the window (default 1)",
+    )
     replay.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    replay.add_argument("--no-compare", action="store_true",
-                        help="do not rank a recorded game against the controllers")
+    replay.add_argument(
+        "--no-compare",
+        action="store_true",
+        help="do not rank a recorded game against the controllers",
+    )
     replay.set_defaults(func=cmd_replay)
 
 
@@ -108,7 +137,10 @@ def rank_game(session: Session, summary: dict[str, Any]) -> GameResult:
 
     sim = session.sim
     return compare_with_controllers(
-        session.level, summary, backend=sim.backend_name, seed=sim.seed,
+        session.level,
+        summary,
+        backend=sim.backend_name,
+        seed=sim.seed,
         duration_s=sim.time if sim.time > 0 else sim.duration_s,
         autopilot_share=session.autopilot_share,
     )
@@ -141,26 +173,45 @@ def cmd_play(args: argparse.Namespace) -> int:
 
     screen = open_window(f"skidsteer play - {level.name}", headless=args.headless)
     _calibrate_with_notice(level, screen)
-    session = Session(PlaySetup(
-        level=level, controller=name, params=parse_params(args.param or []),
-        backend=args.backend, seed=args.seed, duration_s=args.duration,
-        level_file=str(path), overrides=overrides, manual=args.manual,
-    ))
+    session = Session(
+        PlaySetup(
+            level=level,
+            controller=name,
+            params=parse_params(args.param or []),
+            backend=args.backend,
+            seed=args.seed,
+            duration_s=args.duration,
+            level_file=str(path),
+            overrides=overrides,
+            manual=args.manual,
+        )
+    )
     from sandbox.outputs.paths import check_out_dir, check_out_file, safe_name
     from sandbox.play.app import PlayApp
     from sandbox.play.capture import WindowRecorder
 
-    out = check_out_dir(Path(args.out) if args.out else Path("runs") / safe_name(
-        f"play-{level.name}"))
+    out = check_out_dir(
+        Path(args.out) if args.out else Path("runs") / safe_name(f"play-{level.name}")
+    )
     record = check_out_file(Path(args.record), "--record") if args.record else None
     scores = None if args.no_scores else _high_scores()
     ghost = _ghost(args, session, scores, screen)
-    app = PlayApp(session, manual=args.manual, speed=args.speed,
-                  compare=None if args.no_compare else rank_game, screen=screen,
-                  ghost=ghost, scores=scores if args.manual else None, player_name=args.name,
-                  video=None if video is None else WindowRecorder(video))
-    print(f"play {level.name}: Esc or closing the window ends the session, Ctrl-C "
-          "interrupts it (outputs kept)", flush=True)
+    app = PlayApp(
+        session,
+        manual=args.manual,
+        speed=args.speed,
+        compare=None if args.no_compare else rank_game,
+        screen=screen,
+        ghost=ghost,
+        scores=scores if args.manual else None,
+        player_name=args.name,
+        video=None if video is None else WindowRecorder(video),
+    )
+    print(
+        f"play {level.name}: Esc or closing the window ends the session, Ctrl-C "
+        "interrupts it (outputs kept)",
+        flush=True,
+    )
     try:
         try:
             app.run(max_frames=args.max_frames)
@@ -197,9 +248,7 @@ def judge_truncated(session: Session, summary: dict[str, Any]) -> dict[str, Any]
     summary["criteria_judged"] = (
         f"on the {sim.time:.3f} s that ran of the level's {sim.duration_s:g} s"
     )
-    summary["passed"] = len(sim.log) > 0 and all(
-        c["passed"] for c in summary["criteria"].values()
-    )
+    summary["passed"] = len(sim.log) > 0 and all(c["passed"] for c in summary["criteria"].values())
     return summary
 
 
@@ -214,10 +263,12 @@ def _calibrate_with_notice(level: Level, screen: Any) -> None:
         return
     from sandbox.play.painter import show_notice
 
-    print(f"calibrating the camera (a few seconds, once: cached in {cache_dir()})",
-          file=sys.stderr)
-    show_notice(screen, "calibrating the camera...",
-                ["a few seconds, once for this camera: the result is cached"])
+    print(f"calibrating the camera (a few seconds, once: cached in {cache_dir()})", file=sys.stderr)
+    show_notice(
+        screen,
+        "calibrating the camera...",
+        ["a few seconds, once for this camera: the result is cached"],
+    )
 
 
 def _high_scores() -> HighScores:
@@ -226,8 +277,9 @@ def _high_scores() -> HighScores:
     return HighScores()
 
 
-def _ghost(args: argparse.Namespace, session: Session, scores: HighScores | None,
-           screen: Any) -> Ghost | None:
+def _ghost(
+    args: argparse.Namespace, session: Session, scores: HighScores | None, screen: Any
+) -> Ghost | None:
     """The ghost to race: ``--ghost FILE``, else in a game the level's best run, if any."""
     from sandbox.play.ghost import ghost_from_recording, load_ghost
     from sandbox.play.painter import show_notice
@@ -262,8 +314,12 @@ def cmd_replay(args: argparse.Namespace) -> int:
         os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
         from sandbox.play.app import PlayApp
 
-        app = PlayApp(session, replay=cursor, speed=args.speed,
-                      title=f"skidsteer replay - {session.level.name}")
+        app = PlayApp(
+            session,
+            replay=cursor,
+            speed=args.speed,
+            title=f"skidsteer replay - {session.level.name}",
+        )
         try:
             app.run(max_frames=args.max_frames)
         finally:
@@ -275,26 +331,36 @@ def cmd_replay(args: argparse.Namespace) -> int:
         game = rank_game(session, summary)
     from sandbox.outputs.paths import check_out_dir, safe_name
 
-    out = check_out_dir(Path(args.out) if args.out else Path("runs") / safe_name(
-        f"replay-{session.level.name}"))
+    out = check_out_dir(
+        Path(args.out) if args.out else Path("runs") / safe_name(f"replay-{session.level.name}")
+    )
     code = _write_and_report(session, summary, game, out, args.no_plots, None)
     if not replay_matches(session, recording):
-        print(f"skidsteer: error: the replay's log differs from the one recorded in "
-              f"{args.file}", file=sys.stderr)
+        print(
+            f"skidsteer: error: the replay's log differs from the one recorded in {args.file}",
+            file=sys.stderr,
+        )
         return EXIT_DIVERGED
     return 0 if summary["truncated"] and not summary.get("error") else code
 
 
-def _write_and_report(session: Session, summary: dict[str, Any], game: GameResult | None,
-                      out: Path, no_plots: bool, record: Path | None) -> int:
+def _write_and_report(
+    session: Session,
+    summary: dict[str, Any],
+    game: GameResult | None,
+    out: Path,
+    no_plots: bool,
+    record: Path | None,
+) -> int:
     from sandbox.cli.options import print_summary
     from sandbox.sim.runner import RunResult, write_outputs
 
     result = RunResult(summary, session.sim, out)
     result.files = write_outputs(result, out, plots=not no_plots)
     if game is not None:
-        (out / "game.json").write_text(json.dumps(game.to_json(), indent=2) + "\n",
-                                       encoding="utf-8")
+        (out / "game.json").write_text(
+            json.dumps(game.to_json(), indent=2) + "\n", encoding="utf-8"
+        )
     if record is not None:
         session.recording().save(record)
     print_summary(summary, out)

@@ -24,9 +24,7 @@ from __future__ import annotations
 try:
     import gymnasium
 except ImportError as exc:  # pragma: no cover - exercised only without the extra
-    raise ImportError(
-        "sandbox.gym needs gymnasium: pip install 'skidsteer[gym]'"
-    ) from exc
+    raise ImportError("sandbox.gym needs gymnasium: pip install 'skidsteer[gym]'") from exc
 
 ENV_ID = "skidsteer/Tracking-v0"
 """The environment's Gymnasium id."""

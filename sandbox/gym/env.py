@@ -110,11 +110,17 @@ class TrackingEnv(gymnasium.Env[Any, Any]):
         if not normalize_actions and action != "wheels":
             raise ValueError("normalize_actions=False needs action='wheels'")
         self._args: dict[str, Any] = {
-            "level": level, "backend": backend, "render_mode": render_mode,
-            "observation": observation, "action": action,
-            "normalize_actions": normalize_actions, "overrides": tuple(overrides),
-            "randomize": None if randomize is None else dict(randomize), "reward": reward,
-            "duration_s": duration_s, "size_px": size_px,
+            "level": level,
+            "backend": backend,
+            "render_mode": render_mode,
+            "observation": observation,
+            "action": action,
+            "normalize_actions": normalize_actions,
+            "overrides": tuple(overrides),
+            "randomize": None if randomize is None else dict(randomize),
+            "reward": reward,
+            "duration_s": duration_s,
+            "size_px": size_px,
             "image_size_px": tuple(image_size_px),
         }
         self.render_mode = render_mode
@@ -171,8 +177,9 @@ class TrackingEnv(gymnasium.Env[Any, Any]):
         self._renderer = None  # the background depends on the level
         self._set_level(level)
         self._episode_seed = episode_seed
-        self.sim = Simulation(level, backend=self.backend_name, seed=episode_seed,
-                              duration_s=self.duration_s)
+        self.sim = Simulation(
+            level, backend=self.backend_name, seed=episode_seed, duration_s=self.duration_s
+        )
         self._actions = []
         self._over = False
         self._camera_renderer = None
@@ -210,15 +217,20 @@ class TrackingEnv(gymnasium.Env[Any, Any]):
         self._over = terminated
 
         ref = obs.reference
-        e1, e2, e3 = tracking_errors(np.array([[pose.x, pose.y, pose.theta]]),
-                                     np.array([[ref.x, ref.y, ref.theta]]))
+        e1, e2, e3 = tracking_errors(
+            np.array([[pose.x, pose.y, pose.theta]]), np.array([[ref.x, ref.y, ref.theta]])
+        )
         effort = np.square(cmd / self.max_wheel).sum(keepdims=True)
-        reward = 0.0 if terminated else float(
-            step_reward(e1, e2, cos_sin(e3)[0], effort, self.weights)[0])
+        reward = (
+            0.0
+            if terminated
+            else float(step_reward(e1, e2, cos_sin(e3)[0], effort, self.weights)[0])
+        )
         err = TrackingError.between(pose, ref.pose)
         info = self._info(obs, err)
-        info.update(collided=collided, left_arena=outside,
-                    wheel_command_radps=(wheels.left, wheels.right))
+        info.update(
+            collided=collided, left_arena=outside, wheel_command_radps=(wheels.left, wheels.right)
+        )
         if self.render_mode == "human":
             self._render_human()
         return self._observe(obs), reward, terminated, truncated, info
@@ -245,9 +257,12 @@ class TrackingEnv(gymnasium.Env[Any, Any]):
     def __getstate__(self) -> dict[str, Any]:
         """The constructor's arguments, the random state and the episode so far."""
         return {
-            "args": self._args, "base_level": self.base_level,
-            "np_random": self._np_random, "np_random_seed": self._np_random_seed,
-            "episode_seed": self._episode_seed, "actions": list(self._actions),
+            "args": self._args,
+            "base_level": self.base_level,
+            "np_random": self._np_random,
+            "np_random_seed": self._np_random_seed,
+            "episode_seed": self._episode_seed,
+            "actions": list(self._actions),
             "started": bool(self._trail),
         }
 
@@ -286,8 +301,7 @@ class TrackingEnv(gymnasium.Env[Any, Any]):
 
             spec = camera_for_observation(self.level, self.image_size_px)
             rng = np.random.default_rng([self._episode_seed, 0x1A6E])
-            self._camera_renderer = FrameRenderer(self.level, Camera(spec, self.level.arena),
-                                                  rng)
+            self._camera_renderer = FrameRenderer(self.level, Camera(spec, self.level.arena), rng)
         frame = self._camera_renderer.render(self.sim.state.pose, self.sim.backend.rock_poses())
         return np.array(frame, dtype=np.uint8)
 

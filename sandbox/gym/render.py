@@ -105,10 +105,12 @@ class TopDownRenderer:
         robot = self.level.robot
         half_l, half_w = robot.length_m / 2, robot.width_m / 2
         c, s = math.cos(pose.theta), math.sin(pose.theta)
-        body = np.array([(half_l, half_w), (-half_l, half_w), (-half_l, -half_w),
-                         (half_l, -half_w)])
-        world = np.column_stack([pose.x + c * body[:, 0] - s * body[:, 1],
-                                 pose.y + s * body[:, 0] + c * body[:, 1]])
+        body = np.array(
+            [(half_l, half_w), (-half_l, half_w), (-half_l, -half_w), (half_l, -half_w)]
+        )
+        world = np.column_stack(
+            [pose.x + c * body[:, 0] - s * body[:, 1], pose.y + s * body[:, 0] + c * body[:, 1]]
+        )
         cv2.fillPoly(img, [self._points(world)], ROBOT, cv2.LINE_AA)
         nose = (pose.x + c * half_l, pose.y + s * half_l)
         cv2.line(img, self.to_px(pose.x, pose.y), self.to_px(*nose), HEADING, 2, cv2.LINE_AA)

@@ -82,9 +82,7 @@ def tolerance(distance: Num, margin: float, value_at_margin: float) -> Num:
     return 1.0 / (1.0 + k * x * x)
 
 
-def step_reward(
-    e1: Num, e2: Num, cos_e3: Num, effort: Num, weights: RewardWeights
-) -> Num:
+def step_reward(e1: Num, e2: Num, cos_e3: Num, effort: Num, weights: RewardWeights) -> Num:
     """The reward of one step (module docstring), for one robot or an array of robots.
 
     Args:

@@ -65,10 +65,30 @@ ERROR_SCALE_M = 0.1
 
 OBSERVATION_NAMES: dict[str, tuple[str, ...]] = {
     "errors": ("e1", "e2", "sin_e3", "cos_e3", "u_d", "r_d", "wheel_left", "wheel_right"),
-    "pose": ("x", "y", "sin_theta", "cos_theta", "x_d", "y_d", "sin_theta_d", "cos_theta_d",
-             "u_d", "r_d", "wheel_left", "wheel_right"),
-    "state": ("x_d", "y_d", "sin_theta_d", "cos_theta_d", "u_d", "r_d", "wheel_left",
-              "wheel_right"),
+    "pose": (
+        "x",
+        "y",
+        "sin_theta",
+        "cos_theta",
+        "x_d",
+        "y_d",
+        "sin_theta_d",
+        "cos_theta_d",
+        "u_d",
+        "r_d",
+        "wheel_left",
+        "wheel_right",
+    ),
+    "state": (
+        "x_d",
+        "y_d",
+        "sin_theta_d",
+        "cos_theta_d",
+        "u_d",
+        "r_d",
+        "wheel_left",
+        "wheel_right",
+    ),
 }
 """The entries of each vector observation, in order (the ``state`` of ``image``)."""
 
@@ -189,8 +209,12 @@ def features(
     """
     x, y, th = sensed[:, 0], sensed[:, 1], sensed[:, 2]
     xd, yd, thd, ud, rd = (reference[:, k] for k in range(5))
-    common = [ud / scales.top_speed, rd / scales.top_rate,
-              wheels[:, 0] / scales.max_wheel, wheels[:, 1] / scales.max_wheel]
+    common = [
+        ud / scales.top_speed,
+        rd / scales.top_rate,
+        wheels[:, 0] / scales.max_wheel,
+        wheels[:, 1] / scales.max_wheel,
+    ]
     if mode == "errors":
         e1, e2, e3 = tracking_errors(sensed, reference)
         cos_e3, sin_e3 = cos_sin(e3)
@@ -200,8 +224,14 @@ def features(
         ref = [2.0 * xd / scales.width - 1.0, 2.0 * yd / scales.height - 1.0, sin_d, cos_d]
         if mode == "pose":
             co, si = cos_sin(th)
-            cols = [2.0 * x / scales.width - 1.0, 2.0 * y / scales.height - 1.0, si, co,
-                    *ref, *common]
+            cols = [
+                2.0 * x / scales.width - 1.0,
+                2.0 * y / scales.height - 1.0,
+                si,
+                co,
+                *ref,
+                *common,
+            ]
         else:
             cols = [*ref, *common]
     out = np.column_stack(cols).astype(np.float32)
@@ -228,8 +258,11 @@ def camera_for_observation(level: Level, image_size_px: tuple[int, int]) -> Any:
     spec = level.sensor.camera
     width, height = image_size_px
     scale = min(width / spec.width_px, height / spec.height_px)
-    update: dict[str, Any] = {"width_px": width, "height_px": height,
-                              "focal_px": spec.focal_px * scale}
+    update: dict[str, Any] = {
+        "width_px": width,
+        "height_px": height,
+        "focal_px": spec.focal_px * scale,
+    }
     for name in ("principal_x_px", "principal_y_px"):
         value = getattr(spec, name)
         if value is not None:

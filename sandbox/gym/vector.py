@@ -102,8 +102,10 @@ class TrackingVectorEnv(VectorEnv[Any, Any, Any]):
         **ignored: other ``TrackingEnv`` arguments that do not apply here (``size_px``).
     """
 
-    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP,  # noqa: RUF012
-                                "render_modes": []}
+    metadata: dict[str, Any] = {  # noqa: RUF012 (Gymnasium's class attribute)
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_modes": [],
+    }
 
     def __init__(
         self,
@@ -125,8 +127,10 @@ class TrackingVectorEnv(VectorEnv[Any, Any, Any]):
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         if observation == "image":
-            raise ValueError("the vector environment has no image observations; use "
-                             "vectorization_mode='sync' with observation='image'")
+            raise ValueError(
+                "the vector environment has no image observations; use "
+                "vectorization_mode='sync' with observation='image'"
+            )
         if backend != "physics":
             raise ValueError(f"the vector environment runs the physics backend, got {backend!r}")
         if render_mode is not None:
@@ -170,14 +174,18 @@ class TrackingVectorEnv(VectorEnv[Any, Any, Any]):
     def _check_timing(self, level: Level) -> None:
         first = self.base_level if self._batch is None else self._levels[0]
         if level.timing.control_hz != first.timing.control_hz:
-            raise ValueError("every level of a vector environment needs the same "
-                             f"timing.control_hz ({first.timing.control_hz}), got "
-                             f"{level.timing.control_hz}")
+            raise ValueError(
+                "every level of a vector environment needs the same "
+                f"timing.control_hz ({first.timing.control_hz}), got "
+                f"{level.timing.control_hz}"
+            )
 
     # ------------------------------------------------------------------ gymnasium API
 
     def reset(
-        self, *, seed: int | Sequence[int | None] | None = None,
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
         options: dict[str, Any] | None = None,
     ) -> tuple[Any, dict[str, Any]]:
         """Reset every sub-environment; ``seed`` is an int (sub-env i gets seed + i) or a list.
@@ -230,8 +238,9 @@ class TrackingVectorEnv(VectorEnv[Any, Any, Any]):
         contacts = batch.contacts
         collided = contacts > before
         x, y = poses[:, 0], poses[:, 1]
-        outside = ~((x >= 0.0) & (x <= self._scales.width) & (y >= 0.0)
-                    & (y <= self._scales.height))
+        outside = ~(
+            (x >= 0.0) & (x <= self._scales.width) & (y >= 0.0) & (y <= self._scales.height)
+        )
         terminated = (collided | outside) & ~resetting
         truncated = (self._k >= self._total) & ~terminated & ~resetting
         refs = self._reference_now()
@@ -308,8 +317,13 @@ class TrackingVectorEnv(VectorEnv[Any, Any, Any]):
 
     def _features(self) -> Any:
         assert self._batch is not None
-        return features(self.observation_mode, self._sensed, self._reference_now(),
-                        self._batch.wheel_speeds(), self._scales)
+        return features(
+            self.observation_mode,
+            self._sensed,
+            self._reference_now(),
+            self._batch.wheel_speeds(),
+            self._scales,
+        )
 
     def _infos(self, collided: NDArray[np.bool_], outside: NDArray[np.bool_]) -> dict[str, Any]:
         assert self._batch is not None

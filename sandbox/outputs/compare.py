@@ -86,12 +86,26 @@ def compare(
         try:
             for level, path, name, seed in jobs:
                 bar.set_description(f"{level.name} {name} s{seed}")
-                result = run_level(level, controller=name, params=params, backend=backend,
-                                   seed=seed, plots=False, level_file=path)
+                result = run_level(
+                    level,
+                    controller=name,
+                    params=params,
+                    backend=backend,
+                    seed=seed,
+                    plots=False,
+                    level_file=path,
+                )
                 cols = result.sim.log.columns()
                 runs.append(
-                    CompareRun(level.name, name, seed, result.summary, np.array(cols["t"]),
-                               np.hypot(cols["e1"], cols["e2"]), np.array(cols["e3"]))
+                    CompareRun(
+                        level.name,
+                        name,
+                        seed,
+                        result.summary,
+                        np.array(cols["t"]),
+                        np.hypot(cols["e1"], cols["e2"]),
+                        np.array(cols["e3"]),
+                    )
                 )
                 bar.update(1)
         except KeyboardInterrupt:
@@ -129,9 +143,11 @@ def comparison_markdown(runs: Sequence[CompareRun], backend: str, command: str) 
         lines.append(f"## {level}")
         lines.append("")
         if several:
-            lines.append(f"Seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} runs each): each cell is "
-                         "the mean over the seeds, then the worst seed in brackets; 'passed' "
-                         "counts the runs that passed.")
+            lines.append(
+                f"Seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} runs each): each cell is "
+                "the mean over the seeds, then the worst seed in brackets; 'passed' "
+                "counts the runs that passed."
+            )
             lines.append("")
         header = ["controller", *(label for _, label, _ in TABLE_COLUMNS), "passed"]
         lines.append("| " + " | ".join(header) + " |")
@@ -154,8 +170,9 @@ def comparison_markdown(runs: Sequence[CompareRun], backend: str, command: str) 
     crashed = [r for r in runs if r.summary.get("error")]
     if crashed:
         lines += ["## Runs that stopped on an error", ""]
-        lines += [f"- {r.level} {r.controller} seed {r.seed}: {r.summary['error']}"
-                  for r in crashed]
+        lines += [
+            f"- {r.level} {r.controller} seed {r.seed}: {r.summary['error']}" for r in crashed
+        ]
         lines.append("")
     return "\n".join(lines)
 
@@ -201,14 +218,18 @@ def overlay_figure(level: str, level_runs: Sequence[CompareRun]) -> Any:
             continue
         for run in mine:
             ax1.plot(run.t, 100 * run.position_error, lw=0.5, alpha=0.35, color=colour)
-            ax2.plot(run.t, np.degrees(run.heading_error), lw=0.5, alpha=0.35,
-                     color=colour)
+            ax2.plot(run.t, np.degrees(run.heading_error), lw=0.5, alpha=0.35, color=colour)
         n = min(len(r.t) for r in mine)  # a run that stopped early is shorter
         t = mine[0].t[:n]
         pos = np.median([r.position_error[:n] for r in mine], axis=0)
         head = np.median([r.heading_error[:n] for r in mine], axis=0)
-        ax1.plot(t, 100 * pos, lw=1.4, color=colour,
-                 label=f"{name} (median of {len(mine)} seeds; thin: each seed)")
+        ax1.plot(
+            t,
+            100 * pos,
+            lw=1.4,
+            color=colour,
+            label=f"{name} (median of {len(mine)} seeds; thin: each seed)",
+        )
         ax2.plot(t, np.degrees(head), lw=1.2, color=colour)
     ax1.set_ylabel("position error [cm]")
     ax1.set_yscale("symlog", linthresh=1.0)
@@ -228,32 +249,49 @@ def junit_xml(runs: Sequence[CompareRun], backend: str) -> str:
     for level in dict.fromkeys(r.level for r in runs):
         mine = [r for r in runs if r.level == level]
         failures = sum(not r.summary["passed"] for r in mine)
-        suite = ET.SubElement(root, "testsuite", name=level, tests=str(len(mine)),
-                              failures=str(failures))
+        suite = ET.SubElement(
+            root, "testsuite", name=level, tests=str(len(mine)), failures=str(failures)
+        )
         for run in mine:
             case = ET.SubElement(
-                suite, "testcase", classname=f"{backend}.{level}",
+                suite,
+                "testcase",
+                classname=f"{backend}.{level}",
                 name=f"{run.controller}[seed={run.seed}]",
                 time=f"{run.summary['wall_time_s']:.3f}",
             )
             if not run.summary["passed"]:
-                failed = [f"{k} = {c['value']} > {c['limit']}"
-                          for k, c in run.summary["criteria"].items() if not c["passed"]]
+                failed = [
+                    f"{k} = {c['value']} > {c['limit']}"
+                    for k, c in run.summary["criteria"].items()
+                    if not c["passed"]
+                ]
                 message = run.summary.get("error") or "; ".join(failed) or "failed"
                 ET.SubElement(case, "failure", message=message)
     return ET.tostring(root, encoding="unicode")
 
 
-def write_comparison(runs: Sequence[CompareRun], out_dir: Path, backend: str, command: str,
-                     junit: Path | None = None, *, plots: bool = True) -> list[Path]:
+def write_comparison(
+    runs: Sequence[CompareRun],
+    out_dir: Path,
+    backend: str,
+    command: str,
+    junit: Path | None = None,
+    *,
+    plots: bool = True,
+) -> list[Path]:
     """Write comparison.md, comparison.json, the overlay plots and the JUnit report."""
     out_dir.mkdir(parents=True, exist_ok=True)
     md = out_dir / "comparison.md"
     md.write_text(comparison_markdown(runs, backend, command), encoding="utf-8")
     js = out_dir / "comparison.json"
-    js.write_text(json.dumps({"backend": backend, "command": command,
-                              "runs": [r.summary for r in runs]}, indent=2) + "\n",
-                  encoding="utf-8")
+    js.write_text(
+        json.dumps(
+            {"backend": backend, "command": command, "runs": [r.summary for r in runs]}, indent=2
+        )
+        + "\n",
+        encoding="utf-8",
+    )
     files = [md, js, *(plot_overlays(runs, out_dir) if plots and runs else [])]
     if junit is not None:
         junit.parent.mkdir(parents=True, exist_ok=True)

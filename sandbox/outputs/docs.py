@@ -26,12 +26,12 @@ SECTIONS: tuple[tuple[str, type[BaseModel], str], ...] = (
     ("[arena]", lv.Arena, ""),
     ("[robot]", RobotSpec, "Overrides of the RP6 defaults."),
     ("[start]", lv.StartPose, ""),
-    ("[trajectory] kind = \"line\"", lv.LineTrajectory, ""),
-    ("[trajectory] kind = \"circle\"", lv.CircleTrajectory, ""),
-    ("[trajectory] kind = \"figure_eight\"", lv.FigureEightTrajectory, ""),
-    ("[trajectory] kind = \"spline\"", lv.SplineTrajectory, ""),
-    ("[[stones]] kind = \"bump\"", lv.Bump, ""),
-    ("[[stones]] kind = \"rock\"", lv.Rock, ""),
+    ('[trajectory] kind = "line"', lv.LineTrajectory, ""),
+    ('[trajectory] kind = "circle"', lv.CircleTrajectory, ""),
+    ('[trajectory] kind = "figure_eight"', lv.FigureEightTrajectory, ""),
+    ('[trajectory] kind = "spline"', lv.SplineTrajectory, ""),
+    ('[[stones]] kind = "bump"', lv.Bump, ""),
+    ('[[stones]] kind = "rock"', lv.Rock, ""),
     ("[[terrain]]", TerrainPatch, ""),
     ("[timing]", lv.Timing, ""),
     ("[sensor]", lv.Sensor, ""),
@@ -94,8 +94,13 @@ def _default(info: FieldInfo) -> str:
 def _bounds(info: FieldInfo) -> str:
     parts = []
     for meta in info.metadata:
-        for attr, sym in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<="),
-                          ("min_length", "length >=")):
+        for attr, sym in (
+            ("gt", ">"),
+            ("ge", ">="),
+            ("lt", "<"),
+            ("le", "<="),
+            ("min_length", "length >="),
+        ):
             value = getattr(meta, attr, None)
             if value is not None:
                 parts.append(f"{sym} {value}")
@@ -113,15 +118,16 @@ def level_reference() -> str:
             out.append(note + "\n")
         out.append("\n| key | type | default | allowed | meaning |\n|---|---|---|---|---|")
         for name, info in model.model_fields.items():
-            if model is lv.Level and isinstance(info.annotation, type) and issubclass(
-                info.annotation, BaseModel
+            if (
+                model is lv.Level
+                and isinstance(info.annotation, type)
+                and issubclass(info.annotation, BaseModel)
             ):
                 continue
             description = (info.description or "").replace("|", "\\|")
             type_name = _type_name(info.annotation).replace("|", "\\|")
             out.append(
-                f"| `{name}` | {type_name} | {_default(info)} | "
-                f"{_bounds(info)} | {description} |"
+                f"| `{name}` | {type_name} | {_default(info)} | {_bounds(info)} | {description} |"
             )
         out.append("")
     return "\n".join(out) + "\n"

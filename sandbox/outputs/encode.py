@@ -80,8 +80,15 @@ class GifEncoder:
         max_width_px: frames are scaled down to at most this width [px].
     """
 
-    def __init__(self, path: Path, fps: float, key_colours: Sequence[RGB] = (), *,
-                 max_bytes: int = GIF_MAX_BYTES, max_width_px: int = GIF_MAX_WIDTH_PX) -> None:
+    def __init__(
+        self,
+        path: Path,
+        fps: float,
+        key_colours: Sequence[RGB] = (),
+        *,
+        max_bytes: int = GIF_MAX_BYTES,
+        max_width_px: int = GIF_MAX_WIDTH_PX,
+    ) -> None:
         self.path = path
         self.codec = "gif"
         self.frames = 0
@@ -97,8 +104,9 @@ class GifEncoder:
         from PIL import Image
 
         keys = list(dict.fromkeys(self.key_colours))
-        adaptive = Image.fromarray(rgb).quantize(colors=256 - len(keys),
-                                                 method=Image.Quantize.MEDIANCUT)
+        adaptive = Image.fromarray(rgb).quantize(
+            colors=256 - len(keys), method=Image.Quantize.MEDIANCUT
+        )
         values = adaptive.getpalette() or []
         colours = [c for k in keys for c in k] + values[: 3 * (256 - len(keys))]
         colours += [0] * (768 - len(colours))
@@ -117,16 +125,22 @@ class GifEncoder:
         frame = np.ascontiguousarray(_fit(rgb, self._size))
         if self._palette is None:
             self._palette = self._make_palette(frame)
-        image = Image.fromarray(frame).quantize(palette=self._palette,
-                                                dither=Image.Dither.NONE)
+        image = Image.fromarray(frame).quantize(palette=self._palette, dither=Image.Dither.NONE)
         self._images.append(image)
         self.frames += 1
 
     def _encode(self, images: list[Any]) -> bytes:
         buffer = io.BytesIO()
-        images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:],
-                       duration=max(2, round(100.0 / self.fps)) * 10, loop=0,
-                       optimize=False, disposal=1)
+        images[0].save(
+            buffer,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=max(2, round(100.0 / self.fps)) * 10,
+            loop=0,
+            optimize=False,
+            disposal=1,
+        )
         return buffer.getvalue()
 
     def close(self) -> None:
@@ -173,8 +187,7 @@ class H264Encoder:
     def _open(self, width: int, height: int) -> None:
         av = self._av
         self._size = (width - width % 2, height - height % 2)  # yuv420p: even sizes
-        self._container = av.open(str(self.path), mode="w",
-                                  options={"movflags": "+faststart"})
+        self._container = av.open(str(self.path), mode="w", options={"movflags": "+faststart"})
         stream = self._container.add_stream("libx264", rate=self._rate)
         stream.width, stream.height = self._size
         stream.pix_fmt = "yuv420p"
@@ -188,8 +201,7 @@ class H264Encoder:
         assert self._size is not None
         w, h = self._size
         frame = rgb[:h, :w] if rgb.shape[0] >= h and rgb.shape[1] >= w else _fit(rgb, (w, h))
-        video_frame = self._av.VideoFrame.from_ndarray(np.ascontiguousarray(frame),
-                                                       format="rgb24")
+        video_frame = self._av.VideoFrame.from_ndarray(np.ascontiguousarray(frame), format="rgb24")
         for packet in self._stream.encode(video_frame):
             self._container.mux(packet)
         self.frames += 1
@@ -240,8 +252,9 @@ def check_video_path(path: Path) -> None:
         raise SandboxError(f"--video {path}: expected a .mp4 or .gif file name")
 
 
-def open_video(path: Path, fps: float, key_colours: Sequence[RGB] = (), *,
-               max_gif_bytes: int = GIF_MAX_BYTES) -> VideoEncoder:
+def open_video(
+    path: Path, fps: float, key_colours: Sequence[RGB] = (), *, max_gif_bytes: int = GIF_MAX_BYTES
+) -> VideoEncoder:
     """An encoder for ``path`` (``.gif`` or ``.mp4``: H.264, else ``mp4v``).
 
     Args:

@@ -95,8 +95,17 @@ def standings(runs: Sequence[BoardRun], reference: str = REFERENCE) -> list[Stan
             ratios[lv] = value / ref if value is not None and ref else None
         known = [v for v in ratios.values() if v is not None]
         failed_levels = {lv: sum(not r.passed for r in mine if r.level == lv) for lv in levels}
-        unranked.append((name, sum(known) / len(known) if known else None, len(mine),
-                         sum(failed_levels.values()), ratios, rms, failed_levels))
+        unranked.append(
+            (
+                name,
+                sum(known) / len(known) if known else None,
+                len(mine),
+                sum(failed_levels.values()),
+                ratios,
+                rms,
+                failed_levels,
+            )
+        )
     unranked.sort(key=lambda s: (s[3], math.inf if s[1] is None else s[1], s[0]))
     return [Standing(i + 1, *entry) for i, entry in enumerate(unranked)]
 
@@ -106,8 +115,13 @@ def _ratio(value: float | None) -> str:
 
 
 def leaderboard_markdown(
-    board: Sequence[Standing], runs: Sequence[BoardRun], *, backend: str, seeds: int,
-    command: str, heatmap: str | None = "leaderboard-heatmap.png",
+    board: Sequence[Standing],
+    runs: Sequence[BoardRun],
+    *,
+    backend: str,
+    seeds: int,
+    command: str,
+    heatmap: str | None = "leaderboard-heatmap.png",
 ) -> str:
     """``leaderboard.md``: the ranking, the score's definition, the per-level errors."""
     levels = list(dict.fromkeys(r.level for r in runs))
@@ -172,13 +186,17 @@ def plot_heatmap(board: Sequence[Standing], path: Path) -> Path:
     from matplotlib.colors import LogNorm
 
     levels = list(board[0].ratios) if board else []
-    data = np.array([[np.nan if s.ratios[lv] is None else s.ratios[lv] for lv in levels]
-                     for s in board], dtype=float)
-    fig, ax = plt.subplots(figsize=(max(5.0, 2.5 + 0.75 * len(levels)), 1.8 + 0.42 * len(board)),
-                           dpi=110)
+    data = np.array(
+        [[np.nan if s.ratios[lv] is None else s.ratios[lv] for lv in levels] for s in board],
+        dtype=float,
+    )
+    fig, ax = plt.subplots(
+        figsize=(max(5.0, 2.5 + 0.75 * len(levels)), 1.8 + 0.42 * len(board)), dpi=110
+    )
     cmap = matplotlib.colormaps["RdYlGn_r"].with_extremes(bad="0.75")
-    image = ax.imshow(np.ma.masked_invalid(data), cmap=cmap, aspect="auto",
-                      norm=LogNorm(vmin=0.1, vmax=10.0))
+    image = ax.imshow(
+        np.ma.masked_invalid(data), cmap=cmap, aspect="auto", norm=LogNorm(vmin=0.1, vmax=10.0)
+    )
     for i, s in enumerate(board):
         for j, lv in enumerate(levels):
             value = s.ratios[lv]
@@ -188,8 +206,9 @@ def plot_heatmap(board: Sequence[Standing], path: Path) -> Path:
             ax.text(j, i, text, ha="center", va="center", fontsize=7)
     ax.set_xticks(range(len(levels)), levels, rotation=40, ha="right", fontsize=8)
     ax.set_yticks(range(len(board)), [f"{s.rank}. {s.controller}" for s in board], fontsize=8)
-    ax.set_title(f"RMS position error / {REFERENCE}'s\n(✗: a failed run; rows in rank order)",
-                 fontsize=9)
+    ax.set_title(
+        f"RMS position error / {REFERENCE}'s\n(✗: a failed run; rows in rank order)", fontsize=9
+    )
     fig.colorbar(image, ax=ax, shrink=0.8, label="ratio [-]")
     fig.tight_layout()
     fig.savefig(path)
@@ -198,7 +217,12 @@ def plot_heatmap(board: Sequence[Standing], path: Path) -> Path:
 
 
 def write_leaderboard(
-    runs: Sequence[BoardRun], out_dir: Path, *, backend: str, seeds: int, command: str,
+    runs: Sequence[BoardRun],
+    out_dir: Path,
+    *,
+    backend: str,
+    seeds: int,
+    command: str,
     plots: bool = True,
 ) -> tuple[list[Standing], list[Path]]:
     """Write leaderboard.md, leaderboard.json and the heatmap; return the standings too."""
@@ -207,14 +231,24 @@ def write_leaderboard(
     heatmap = out_dir / "leaderboard-heatmap.png"
     md = out_dir / "leaderboard.md"
     md.write_text(
-        leaderboard_markdown(board, runs, backend=backend, seeds=seeds, command=command,
-                             heatmap=heatmap.name if plots else None),
+        leaderboard_markdown(
+            board,
+            runs,
+            backend=backend,
+            seeds=seeds,
+            command=command,
+            heatmap=heatmap.name if plots else None,
+        ),
         encoding="utf-8",
     )
     js = out_dir / "leaderboard.json"
     payload: Mapping[str, Any] = {
-        "backend": backend, "seeds": seeds, "command": command, "reference": REFERENCE,
-        "standings": [asdict(s) for s in board], "runs": [asdict(r) for r in runs],
+        "backend": backend,
+        "seeds": seeds,
+        "command": command,
+        "reference": REFERENCE,
+        "standings": [asdict(s) for s in board],
+        "runs": [asdict(r) for r in runs],
     }
     js.write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
     files = [md, js]

@@ -35,34 +35,49 @@ def draw_arena(ax: Axes, level: Level, rocks_now: list[Pose] | None = None) -> N
         tint = patch_tint(patch, level.robot)
         edge = tuple(0.7 * c for c in tint)
         ax.add_patch(
-            Polygon(patch.points_m, closed=True, fc=tint, ec=edge, lw=0.8, zorder=0.5,
-                    label=patch_label(patch, level.robot, i))
+            Polygon(
+                patch.points_m,
+                closed=True,
+                fc=tint,
+                ec=edge,
+                lw=0.8,
+                zorder=0.5,
+                label=patch_label(patch, level.robot, i),
+            )
         )
-    ax.add_patch(
-        Rectangle((0, 0), arena.width_m, arena.height_m, fill=False, lw=2.0, ec="0.2")
-    )
+    ax.add_patch(Rectangle((0, 0), arena.width_m, arena.height_m, fill=False, lw=2.0, ec="0.2"))
     rocks = [s for s in level.stones if isinstance(s, Rock)]
     for stone in level.stones:
         if isinstance(stone, Bump):
             ax.add_patch(
-                Circle((stone.x_m, stone.y_m), stone.radius_m, fc="#e8d9a8", ec="#9c8a4a",
-                       hatch="///", lw=0.8, label="_bump")
+                Circle(
+                    (stone.x_m, stone.y_m),
+                    stone.radius_m,
+                    fc="#e8d9a8",
+                    ec="#9c8a4a",
+                    hatch="///",
+                    lw=0.8,
+                    label="_bump",
+                )
             )
     for i, rock in enumerate(rocks):
         ax.add_patch(Circle((rock.x_m, rock.y_m), rock.radius_m, fc="0.55", ec="0.25"))
         if rocks_now is not None and i < len(rocks_now):
             now = rocks_now[i]
             if math.hypot(now.x - rock.x_m, now.y - rock.y_m) > 1e-3:
-                ax.add_patch(
-                    Circle((now.x, now.y), rock.radius_m, fill=False, ec="0.25", ls="--")
-                )
+                ax.add_patch(Circle((now.x, now.y), rock.radius_m, fill=False, ec="0.25", ls="--"))
 
 
 def robot_outline(pose: Pose, length: float, width: float) -> list[tuple[float, float]]:
     """Corners of the robot's footprint at ``pose`` [m], nose first."""
     c, s = math.cos(pose.theta), math.sin(pose.theta)
-    pts = [(0.5 * length, 0.0), (0.5 * length * 0.7, 0.5 * width), (-0.5 * length, 0.5 * width),
-           (-0.5 * length, -0.5 * width), (0.5 * length * 0.7, -0.5 * width)]
+    pts = [
+        (0.5 * length, 0.0),
+        (0.5 * length * 0.7, 0.5 * width),
+        (-0.5 * length, 0.5 * width),
+        (-0.5 * length, -0.5 * width),
+        (0.5 * length * 0.7, -0.5 * width),
+    ]
     return [(pose.x + c * x - s * y, pose.y + s * x + c * y) for x, y in pts]
 
 
@@ -81,8 +96,14 @@ def plot_trajectory(sim: Simulation, summary: dict[str, Any], path: Path) -> Pat
     end = sim.state.pose
     for pose, colour, label in ((start, "tab:green", "start"), (end, "tab:red", "end")):
         ax.add_patch(
-            Polygon(robot_outline(pose, spec.length_m, spec.width_m), closed=True,
-                    fc=colour, alpha=0.35, ec=colour, label=label)
+            Polygon(
+                robot_outline(pose, spec.length_m, spec.width_m),
+                closed=True,
+                fc=colour,
+                alpha=0.35,
+                ec=colour,
+                label=label,
+            )
         )
     ax.set_aspect("equal")
     pad = 0.1
@@ -111,20 +132,36 @@ def plot_errors(sim: Simulation, summary: dict[str, Any], path: Path) -> Path:
     cols = sim.log.columns()
     t = cols["t"]
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7.0, 5.6), dpi=110, sharex=True)
-    ax1.plot(t, 100 * (cols["e1"] ** 2 + cols["e2"] ** 2) ** 0.5, color="k", lw=1.3,
-             label="position error")
+    ax1.plot(
+        t,
+        100 * (cols["e1"] ** 2 + cols["e2"] ** 2) ** 0.5,
+        color="k",
+        lw=1.3,
+        label="position error",
+    )
     ax1.plot(t, 100 * cols["e1"], color="tab:blue", lw=0.9, alpha=0.8, label="e1 (along)")
     ax1.plot(t, 100 * cols["e2"], color="tab:orange", lw=0.9, alpha=0.8, label="e2 (across)")
     limit = level.criteria.max_position_error_after_settle_m
     if limit is not None:
-        ax1.hlines(100 * limit, level.criteria.settle_after_s, t[-1], colors="tab:red",
-                   linestyles=":", label="pass limit")
+        ax1.hlines(
+            100 * limit,
+            level.criteria.settle_after_s,
+            t[-1],
+            colors="tab:red",
+            linestyles=":",
+            label="pass limit",
+        )
     ax1.axvline(level.criteria.settle_after_s, color="0.5", lw=0.8, ls="--")
     ax1.set_ylabel("error [cm]")
     ax1.legend(fontsize=8, loc="upper right")
     ax1.grid(alpha=0.3)
-    ax2.plot(t, [math.degrees(v) for v in cols["e3"]], color="tab:purple", lw=1.2,
-             label="heading error e3")
+    ax2.plot(
+        t,
+        [math.degrees(v) for v in cols["e3"]],
+        color="tab:purple",
+        lw=1.2,
+        label="heading error e3",
+    )
     ax2.axvline(level.criteria.settle_after_s, color="0.5", lw=0.8, ls="--")
     ax2.set_ylabel("heading error [deg]")
     ax2.set_xlabel("time [s]")
@@ -144,18 +181,27 @@ def plot_extras(sim: Simulation, summary: dict[str, Any], path: Path) -> Path:
     two standard deviations; every column gets its own panel.
     """
     cols = sim.log.columns()
-    names = [n for n in sim.log.extra_names
-             if not (n.endswith("_var") and n[:-4] in sim.log.extra_names)]
+    names = [
+        n for n in sim.log.extra_names if not (n.endswith("_var") and n[:-4] in sim.log.extra_names)
+    ]
     t = cols["t"]
-    fig, axes = plt.subplots(len(names), 1, figsize=(7.0, 1.8 + 1.6 * len(names)), dpi=110,
-                             sharex=True, squeeze=False)
+    fig, axes = plt.subplots(
+        len(names), 1, figsize=(7.0, 1.8 + 1.6 * len(names)), dpi=110, sharex=True, squeeze=False
+    )
     for ax, name in zip(axes[:, 0], names, strict=True):
         ax.plot(t, cols[name], color="tab:blue", lw=1.2, label=name)
         var = cols.get(f"{name}_var")
         if var is not None:
             std = np.sqrt(np.maximum(var, 0.0))
-            ax.fill_between(t, cols[name] - 2 * std, cols[name] + 2 * std, color="tab:blue",
-                            alpha=0.2, lw=0, label="+-2 sigma")
+            ax.fill_between(
+                t,
+                cols[name] - 2 * std,
+                cols[name] + 2 * std,
+                color="tab:blue",
+                alpha=0.2,
+                lw=0,
+                label="+-2 sigma",
+            )
         ax.set_ylabel(name, fontsize=8)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="upper right")

@@ -150,8 +150,7 @@ class FrameFiles:
             raise SandboxError(f"cannot encode frame {index} as {self.format.kind}")
         (self.out_dir / name).write_bytes(data.tobytes())
         self.bytes_written += int(data.size)
-        self._writer.writerow([index, name, repr(t), repr(pose.x), repr(pose.y),
-                               repr(pose.theta)])
+        self._writer.writerow([index, name, repr(t), repr(pose.x), repr(pose.y), repr(pose.theta)])
 
     def close(self) -> None:
         """Close the CSV file."""
@@ -175,8 +174,13 @@ class VideoWriter:
         project: maps arena points to pixels (``CameraRecorder.project``).
     """
 
-    def __init__(self, path: Path, sim: Simulation, fps: float,
-                 project: Callable[[NDArray[np.float64]], NDArray[np.int32]]) -> None:
+    def __init__(
+        self,
+        path: Path,
+        sim: Simulation,
+        fps: float,
+        project: Callable[[NDArray[np.float64]], NDArray[np.int32]],
+    ) -> None:
         check_video_path(path)
         self.path = path
         self.sim = sim
@@ -190,9 +194,7 @@ class VideoWriter:
         self._trail: list[tuple[float, float]] = []
         video_fps = min(float(GIF_FPS), fps) if self.gif else fps
         keys = [REFERENCE_BGR, TRAIL_BGR, ESTIMATE_BGR, TEXT_BGR, TEXT_EDGE_BGR]
-        self.encoder: VideoEncoder = open_video(
-            path, video_fps, [(b[2], b[1], b[0]) for b in keys]
-        )
+        self.encoder: VideoEncoder = open_video(path, video_fps, [(b[2], b[1], b[0]) for b in keys])
         self._video_fps = video_fps
 
     def _pixels(self, xy: NDArray[np.float64]) -> NDArray[np.int32]:
@@ -205,7 +207,8 @@ class VideoWriter:
             return True
         ratio = self._video_fps / self.fps
         return index == 0 or math.floor(index * ratio + 1e-9) != math.floor(
-            (index - 1) * ratio + 1e-9)
+            (index - 1) * ratio + 1e-9
+        )
 
     def __call__(self, index: int, t: float, pose: Pose, frame: Image) -> None:
         """Draw the overlay on a copy of ``frame`` and append it to the video."""
@@ -217,8 +220,9 @@ class VideoWriter:
             image = cv2.resize(frame, size, interpolation=cv2.INTER_AREA)
         else:
             image = frame.copy()
-        cv2.polylines(image, [self._reference.reshape(-1, 1, 2)], False, REFERENCE_BGR, 3,
-                      cv2.LINE_AA)
+        cv2.polylines(
+            image, [self._reference.reshape(-1, 1, 2)], False, REFERENCE_BGR, 3, cv2.LINE_AA
+        )
         if len(self._trail) > 1:
             trail = self._pixels(np.array(self._trail))
             cv2.polylines(image, [trail.reshape(-1, 1, 2)], False, TRAIL_BGR, 2, cv2.LINE_AA)
@@ -232,8 +236,9 @@ class VideoWriter:
         text = f"t {t:6.2f} s   error {100 * error:5.2f} cm"
         (w, h), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1)
         cv2.rectangle(image, (4, 4), (12 + w, 12 + h + base), TEXT_BGR, cv2.FILLED)
-        cv2.putText(image, text, (8, 8 + h), cv2.FONT_HERSHEY_SIMPLEX, 0.5, TEXT_EDGE_BGR, 1,
-                    cv2.LINE_AA)
+        cv2.putText(
+            image, text, (8, 8 + h), cv2.FONT_HERSHEY_SIMPLEX, 0.5, TEXT_EDGE_BGR, 1, cv2.LINE_AA
+        )
         self.encoder.write(np.asarray(cv2.cvtColor(image, cv2.COLOR_BGR2RGB), dtype=np.uint8))
 
     def close(self) -> None:
@@ -242,7 +247,9 @@ class VideoWriter:
 
 
 def camera_recorder(
-    sim: Simulation, video: Path | None = None, frames_dir: Path | None = None,
+    sim: Simulation,
+    video: Path | None = None,
+    frames_dir: Path | None = None,
     frame_format: FrameFormat | None = None,
 ) -> CameraRecorder:
     """A recorder of ``sim`` that writes a video, frame files (PNG or JPEG), or both."""

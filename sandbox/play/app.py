@@ -52,8 +52,16 @@ from sandbox.play.stepper import COUNTDOWN_S, TRAIL_SECONDS, Stepper
 from sandbox.play.window import open_window
 from sandbox.world.types import TrackingError, wrap_angle
 
-__all__ = ["COUNTDOWN_S", "FPS", "MAX_FRAME_GAP_S", "TRAIL_SECONDS", "FixedClock", "PlayApp",
-           "PlayResult", "RealClock"]
+__all__ = [
+    "COUNTDOWN_S",
+    "FPS",
+    "MAX_FRAME_GAP_S",
+    "TRAIL_SECONDS",
+    "FixedClock",
+    "PlayApp",
+    "PlayResult",
+    "RealClock",
+]
 
 DRIVE_KEYS = k.DRIVE_KEYS
 
@@ -107,8 +115,9 @@ class PlayApp(Stepper):
     ) -> None:
         self.compare = compare
         if screen is None:
-            screen = open_window(title or f"skidsteer play - {session.level.name}", size,
-                                 headless=headless)
+            screen = open_window(
+                title or f"skidsteer play - {session.level.name}", size, headless=headless
+            )
         elif size is not None and screen.get_size() != size:
             screen = pygame.display.set_mode(size, pygame.RESIZABLE)
         self.screen = screen
@@ -125,8 +134,9 @@ class PlayApp(Stepper):
         self.fps = 0.0
         self.frame_ms = 0.0
         self._defer_camera = False
-        super().__init__(session, manual=manual, speed=speed, replay=replay,
-                         countdown_s=countdown_s)
+        super().__init__(
+            session, manual=manual, speed=speed, replay=replay, countdown_s=countdown_s
+        )
         self.painter = WindowPainter(session.level, self._reference_path())
 
     def _new_episode(self) -> None:
@@ -146,8 +156,7 @@ class PlayApp(Stepper):
 
     # ----------------------------------------------------------------- frames
 
-    def run(self, max_frames: int | None = None, events_script: EventScript | None = None
-            ) -> int:
+    def run(self, max_frames: int | None = None, events_script: EventScript | None = None) -> int:
         """Run frames until Esc, the window closes, or ``max_frames``; return the count.
 
         Args:
@@ -237,11 +246,15 @@ class PlayApp(Stepper):
         if scored is None:
             return None
         self.place = self.scores.add(
-            self.score_key, self.session.level.name, name, scored[0], scored[1],
-            self.session.recording(), summary.get("rms_position_error_m"),
+            self.score_key,
+            self.session.level.name,
+            name,
+            scored[0],
+            scored[1],
+            self.session.recording(),
+            summary.get("rms_position_error_m"),
         )
-        self.result = replace(self.result,
-                              scores=self.scores.lines(self.score_key, self.place))
+        self.result = replace(self.result, scores=self.scores.lines(self.score_key, self.place))
         return self.place
 
     # ----------------------------------------------------------------- events
@@ -321,8 +334,10 @@ class PlayApp(Stepper):
         state = sim.state
         reading = sim.reading
         estimate = None
-        if (sim.level.sensor.kind != "truth"
-                or math.hypot(reading.pose.x - state.pose.x, reading.pose.y - state.pose.y) > 5e-4):
+        if (
+            sim.level.sensor.kind != "truth"
+            or math.hypot(reading.pose.x - state.pose.x, reading.pose.y - state.pose.y) > 5e-4
+        ):
             estimate = reading.pose
         camera = ("on" if self.show_camera else "off") if has_camera(sim.sensor) else "none"
         scene = SceneFrame(
@@ -334,18 +349,26 @@ class PlayApp(Stepper):
             tread_phase_m=(self.tread_phase[0], self.tread_phase[1]),
             ghost=None if self.ghost is None else self.ghost.pose_at(sim.time),
         )
-        self.painter.draw(self.screen, WindowContent(
-            scene=scene, hud=self._hud_state(camera), overlay=self._overlay(),
-            banner=str(math.ceil(self.countdown)) if self.countdown > 0.0 else "",
-            camera_sensor=sim.sensor if camera == "on" and not self._defer_camera else None,
-        ))
+        self.painter.draw(
+            self.screen,
+            WindowContent(
+                scene=scene,
+                hud=self._hud_state(camera),
+                overlay=self._overlay(),
+                banner=str(math.ceil(self.countdown)) if self.countdown > 0.0 else "",
+                camera_sensor=sim.sensor if camera == "on" and not self._defer_camera else None,
+            ),
+        )
 
     def _overlay(self) -> tuple[str, list[str]] | None:
         if self.show_help:
             return "keys", list(HELP)
         if self.entry is not None:
-            return "a high score!", ["type your name, Enter saves it, Esc skips", "",
-                                     f"> {self.entry.text}_"]
+            return "a high score!", [
+                "type your name, Enter saves it, Esc skips",
+                "",
+                f"> {self.entry.text}_",
+            ]
         if self.result is not None:
             title = "game over" if self.result.game is not None else "run over"
             return title, [*self.result.lines(), "", "R restart   Esc quit"]
@@ -372,8 +395,8 @@ class PlayApp(Stepper):
             heading_error_rad=wrap_angle(err.e3),
             controller=session.controller_name,
             mode=mode,
-            override=self.overriding or (self.replay is not None
-                                         and session.last_driver == KEYBOARD),
+            override=self.overriding
+            or (self.replay is not None and session.last_driver == KEYBOARD),
             driver=session.last_driver,
             wheel_cmd_radps=(cmd.left, cmd.right),
             wheel_radps=(state.wheels.left, state.wheels.right),

@@ -81,8 +81,9 @@ class CameraView:
         """A BGR or grey uint8 image array as a surface at its own size (None otherwise)."""
         return bgr_to_surface(image)
 
-    def draw(self, surface: pygame.Surface, rect: pygame.Rect, sensor: object,
-             *, force: bool = False) -> pygame.Rect | None:
+    def draw(
+        self, surface: pygame.Surface, rect: pygame.Rect, sensor: object, *, force: bool = False
+    ) -> pygame.Rect | None:
         """Draw the sensor's frame scaled into ``rect`` (keeping its aspect) when it is new.
 
         Returns:
@@ -118,8 +119,7 @@ class CameraView:
                 return None
         assert self._scaled is not None
         surface.blit(self._scaled, rect.topleft)
-        return pygame.draw.rect(surface, PLATE_MARK, (*rect.topleft, *self._scaled.get_size()),
-                                1)
+        return pygame.draw.rect(surface, PLATE_MARK, (*rect.topleft, *self._scaled.get_size()), 1)
 
     @property
     def frame_surface(self) -> pygame.Surface | None:

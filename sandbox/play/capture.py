@@ -33,10 +33,27 @@ GIF_FPS = 10
 """Frame rate of a window GIF [1/s]."""
 
 KEY_COLOURS: tuple[RGB, ...] = (
-    view.FLOOR, view.REFERENCE, view.REFERENCE_POINT, view.TRAIL, view.CHASSIS, view.TRACK,
-    view.PLATE, view.PLATE_MARK, view.ESTIMATE, view.ERROR_LINE, view.BACKGROUND,
-    view.GRID_MAJOR, view.GRID_MINOR, view.WALL, view.GHOST, view.START,
-    (225, 227, 232), (38, 41, 47), (110, 210, 120), (245, 190, 70), (240, 100, 90),
+    view.FLOOR,
+    view.REFERENCE,
+    view.REFERENCE_POINT,
+    view.TRAIL,
+    view.CHASSIS,
+    view.TRACK,
+    view.PLATE,
+    view.PLATE_MARK,
+    view.ESTIMATE,
+    view.ERROR_LINE,
+    view.BACKGROUND,
+    view.GRID_MAJOR,
+    view.GRID_MINOR,
+    view.WALL,
+    view.GHOST,
+    view.START,
+    (225, 227, 232),
+    (38, 41, 47),
+    (110, 210, 120),
+    (245, 190, 70),
+    (240, 100, 90),
 )
 """Colours a window GIF's palette keeps exactly: the scene's and the panel's."""
 

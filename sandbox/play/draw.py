@@ -112,8 +112,7 @@ class SceneRenderer:
         arena = self.level.arena
         self.rect = pygame.Rect(rect)
         self.view = Viewport(rect, arena.width_m, arena.height_m)
-        local = Viewport((0, 0, self.rect.width, self.rect.height), arena.width_m,
-                         arena.height_m)
+        local = Viewport((0, 0, self.rect.width, self.rect.height), arena.width_m, arena.height_m)
         self._static = self._build_static(local)
         self.invalidate()
         return True
@@ -134,15 +133,21 @@ class SceneRenderer:
             surface = surface.convert()
         surface.fill(BACKGROUND)
         x0, y1 = view.point(0.0, arena.height_m)
-        floor = pygame.Rect(round(x0), round(y1), round(view.length(arena.width_m)),
-                            round(view.length(arena.height_m)))
+        floor = pygame.Rect(
+            round(x0),
+            round(y1),
+            round(view.length(arena.width_m)),
+            round(view.length(arena.height_m)),
+        )
         surface.fill(FLOOR, floor)
         for patch in self.level.terrain:  # tinted by friction, under the grid
             tint = tuple(round(255 * c) for c in patch_tint(patch, self.level.robot))
             corners = view.points(np.asarray(patch.points_m, dtype=np.float64)).tolist()
             pygame.draw.polygon(surface, tint, corners)
-        for axis_len, other_len, vertical in ((arena.width_m, arena.height_m, True),
-                                              (arena.height_m, arena.width_m, False)):
+        for axis_len, other_len, vertical in (
+            (arena.width_m, arena.height_m, True),
+            (arena.height_m, arena.width_m, False),
+        ):
             for i in range(1, int(axis_len / GRID_STEP_M + 1e-9) + 1):
                 u = i * GRID_STEP_M
                 if u >= axis_len - 1e-9:
@@ -199,8 +204,10 @@ class SceneRenderer:
             drawn.append(pygame.draw.circle(surface, ROCK_FILL, centre, radius))
             pygame.draw.circle(surface, ROCK_EDGE, centre, radius, 2)
             if rock.mass_kg > 0.0:  # a movable rock shows its rotation
-                tip = view.point(pose.x + rock.radius_m * math.cos(pose.theta),
-                                 pose.y + rock.radius_m * math.sin(pose.theta))
+                tip = view.point(
+                    pose.x + rock.radius_m * math.cos(pose.theta),
+                    pose.y + rock.radius_m * math.sin(pose.theta),
+                )
                 pygame.draw.line(surface, ROCK_EDGE, centre, tip, 2)
         drawn.extend(self._draw_trail(surface, frame.trail))
         ref = frame.reference
@@ -234,8 +241,9 @@ class SceneRenderer:
             drawn.append(pygame.draw.lines(surface, colour, False, px[lo : hi + 1].tolist(), 2))
         return drawn
 
-    def _draw_robot(self, surface: pygame.Surface, pose: Pose, phase: tuple[float, float]
-                    ) -> pygame.Rect:
+    def _draw_robot(
+        self, surface: pygame.Surface, pose: Pose, phase: tuple[float, float]
+    ) -> pygame.Rect:
         shape, view = self.shape, self.view
         px = view.points(to_world(shape.points, pose)).tolist()
         chassis, left, right, plate, mark = (px[s] for s in shape.slices)

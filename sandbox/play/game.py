@@ -148,12 +148,19 @@ class GameResult:
                 f"{figures.name + mark:<16}{_cm(key):>17}{_cm(figures.rms_m):>10}"
                 f"{_cm(figures.final_m):>10}"
                 f"{'never' if settle is None else f'{settle:.1f} s':>9}  "
-                + ("error" if figures.error and not figures.player else
-                   "yes" if figures.passed else "no")
+                + (
+                    "error"
+                    if figures.error and not figures.player
+                    else "yes"
+                    if figures.passed
+                    else "no"
+                )
             )
         if not self.ranked:
-            lines.append(f"- not ranked as yours: the autopilot drove "
-                         f"{100.0 * self.autopilot_share:.0f}% of the steps")
+            lines.append(
+                f"- not ranked as yours: the autopilot drove "
+                f"{100.0 * self.autopilot_share:.0f}% of the steps"
+            )
         elif best is None:
             lines.append("no controller completed the level")
         elif self.player_won:
@@ -188,15 +195,20 @@ def compare_with_controllers(
     figures = []
     for name in list(names) if names is not None else list(CONTROLLERS):
         result = run_level(
-            level, controller=name, backend=backend, seed=seed, duration_s=duration_s,
+            level,
+            controller=name,
+            backend=backend,
+            seed=seed,
+            duration_s=duration_s,
             plots=False,
         )
         figures.append(Figures.from_summary(name, result.summary))
     name = "you" if autopilot_share == 0.0 else "you+autopilot"
     player = Figures.from_summary(name, player_summary, player=True)
     use_fallback = all(f.max_after_settle_m is None for f in (player, *figures))
-    return GameResult(player, tuple(figures), FALLBACK_KEY if use_fallback else RANK_KEY,
-                      autopilot_share)
+    return GameResult(
+        player, tuple(figures), FALLBACK_KEY if use_fallback else RANK_KEY, autopilot_share
+    )
 
 
 def _cm(value: float | None) -> str:

@@ -78,6 +78,7 @@ def load_ghost(path: Path, level: Level, label: str | None = None) -> Ghost:
     recording = load_recording(path)
     recorded = recording.validated_level()
     if recorded.name != level.name:
-        raise RecordError(f"--ghost {path}: recorded on level {recorded.name!r}, "
-                          f"not {level.name!r}")
+        raise RecordError(
+            f"--ghost {path}: recorded on level {recorded.name!r}, not {level.name!r}"
+        )
     return ghost_from_recording(recording, label or path.stem)

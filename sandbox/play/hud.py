@@ -124,7 +124,7 @@ def shorten_middle(text: str, width: int) -> str:
         return text[:width]
     keep = width - 1
     head = keep // 2
-    return text[:head] + "…" + text[len(text) - (keep - head):]
+    return text[:head] + "…" + text[len(text) - (keep - head) :]
 
 
 def hud_lines(state: HudState) -> list[Line]:
@@ -147,13 +147,14 @@ def hud_lines(state: HudState) -> list[Line]:
         (f"heading error  {math.degrees(state.heading_error_rad):+7.1f} deg", TEXT),
         ("", TEXT),
         ("wheels [rad/s]    left   right", DIM),
-        (f"  command      {state.wheel_cmd_radps[0]:+6.2f} {state.wheel_cmd_radps[1]:+7.2f}",
-         TEXT),
+        (f"  command      {state.wheel_cmd_radps[0]:+6.2f} {state.wheel_cmd_radps[1]:+7.2f}", TEXT),
         (f"  measured     {state.wheel_radps[0]:+6.2f} {state.wheel_radps[1]:+7.2f}", TEXT),
         (f"u {state.surge_mps:+.3f} m/s   r {state.yaw_rate_radps:+.2f} rad/s", TEXT),
         ("", TEXT),
-        (f"sim speed {format_speed(state.sim_speed)}" + ("   PAUSED" if state.paused else ""),
-         WARN if state.paused else TEXT),
+        (
+            f"sim speed {format_speed(state.sim_speed)}" + ("   PAUSED" if state.paused else ""),
+            WARN if state.paused else TEXT,
+        ),
         (f"{state.fps:5.1f} fps   frame {state.frame_ms:5.2f} ms", DIM),
         (f"{state.backend} backend   seed {state.seed}", DIM),
         (f"keyboard steps {state.keyboard_steps}", DIM),
@@ -211,8 +212,9 @@ class Hud:
         """Make the next panel draw a full one."""
         self._rect = None
 
-    def draw_panel(self, surface: pygame.Surface, rect: pygame.Rect, lines: list[Line]
-                   ) -> list[pygame.Rect]:
+    def draw_panel(
+        self, surface: pygame.Surface, rect: pygame.Rect, lines: list[Line]
+    ) -> list[pygame.Rect]:
         """Draw the panel's changed lines into ``rect``; returns the areas that changed.
 
         ``self.bottom`` is then the pixel row below the text.
@@ -235,19 +237,20 @@ class Hud:
             line = lines[i] if i < len(lines) else ("", PANEL)
             if self._rows[i] == line:
                 continue
-            row = pygame.Rect(rect.left, top + i * self.line_height, rect.width,
-                              self.line_height)
+            row = pygame.Rect(rect.left, top + i * self.line_height, rect.width, self.line_height)
             surface.fill(PANEL, row)
             if line[0]:
-                surface.blit(self.mono.render(line[0], True, line[1], PANEL),
-                             (row.left + 12, row.top))
+                surface.blit(
+                    self.mono.render(line[0], True, line[1], PANEL), (row.left + 12, row.top)
+                )
             self._rows[i] = line
             changed.append(row)
         self.bottom = top + len(lines) * self.line_height
         return changed
 
-    def draw_overlay(self, surface: pygame.Surface, area: pygame.Rect, title: str,
-                     lines: Sequence[str]) -> pygame.Rect:
+    def draw_overlay(
+        self, surface: pygame.Surface, area: pygame.Rect, title: str, lines: Sequence[str]
+    ) -> pygame.Rect:
         """A translucent box with a title and monospaced lines, centred in ``area``.
 
         Returns:
@@ -271,8 +274,7 @@ class Hud:
             self._overlays[key] = box
         return surface.blit(box, box.get_rect(center=area.center))
 
-    def draw_banner(self, surface: pygame.Surface, area: pygame.Rect, text: str
-                    ) -> pygame.Rect:
+    def draw_banner(self, surface: pygame.Surface, area: pygame.Rect, text: str) -> pygame.Rect:
         """Large text (the countdown) on a translucent box, centred in ``area``.
 
         Returns:
@@ -281,8 +283,9 @@ class Hud:
         box = self._banners.get(text)
         if box is None:
             rendered = self.big.render(text, True, WARN)
-            box = pygame.Surface((rendered.get_width() + 48, rendered.get_height() + 24),
-                                 pygame.SRCALPHA)
+            box = pygame.Surface(
+                (rendered.get_width() + 48, rendered.get_height() + 24), pygame.SRCALPHA
+            )
             box.fill((20, 22, 26, 200))
             box.blit(rendered, (24, 12))
             self._banners[text] = box

@@ -24,6 +24,9 @@ ENTER = frozenset({pygame.K_RETURN, pygame.K_KP_ENTER})
 def drive_keys(held: Set[int]) -> DriveKeys:
     """The drive keys among the held key codes."""
     return DriveKeys(
-        forward=bool(held & FORWARD), back=bool(held & BACK), left=bool(held & LEFT),
-        right=bool(held & RIGHT), boost=bool(held & BOOST),
+        forward=bool(held & FORWARD),
+        back=bool(held & BACK),
+        left=bool(held & LEFT),
+        right=bool(held & RIGHT),
+        boost=bool(held & BOOST),
     )

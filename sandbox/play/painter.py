@@ -89,10 +89,10 @@ class WindowPainter:
         dirty += changed
         if content.camera_sensor is not None:
             bottom = self.hud.bottom
-            inset = pygame.Rect(panel.left + 10, bottom + 8, panel_w - 20,
-                                max(10, height - bottom - 18))
-            drawn = self.camera.draw(screen, inset, content.camera_sensor,
-                                     force=panel in changed)
+            inset = pygame.Rect(
+                panel.left + 10, bottom + 8, panel_w - 20, max(10, height - bottom - 18)
+            )
+            drawn = self.camera.draw(screen, inset, content.camera_sensor, force=panel in changed)
             if drawn is not None:
                 dirty.append(drawn)
         area = pygame.Rect(scene_rect)

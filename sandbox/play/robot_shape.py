@@ -31,8 +31,13 @@ class RobotShape:
         px0, px1 = -0.5 * plate_l, 0.5 * plate_l
         py = 0.5 * plate_w
         parts.append([(px1, -py), (px1, py), (px0, py), (px0, -py)])  # plate
-        parts.append([(px1 - 0.05 * length, 0.0), (px1 - 0.22 * length, 0.35 * plate_w),
-                      (px1 - 0.22 * length, -0.35 * plate_w)])  # heading mark on the plate
+        parts.append(
+            [
+                (px1 - 0.05 * length, 0.0),
+                (px1 - 0.22 * length, 0.35 * plate_w),
+                (px1 - 0.22 * length, -0.35 * plate_w),
+            ]
+        )  # heading mark on the plate
         self.slices: list[slice] = []
         start = 0
         for part in parts:

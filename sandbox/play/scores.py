@@ -144,8 +144,16 @@ class HighScores:
         place = 1 + sum(1 for e in entries if e.score_m <= score_m)
         return place if place <= TABLE_SIZE else None
 
-    def add(self, key: str, level_name: str, name: str, score_m: float, ranked_by: str,
-            recording: Recording, rms_m: float | None = None) -> int | None:
+    def add(
+        self,
+        key: str,
+        level_name: str,
+        name: str,
+        score_m: float,
+        ranked_by: str,
+        recording: Recording,
+        rms_m: float | None = None,
+    ) -> int | None:
         """Enter a game, save its recording and the file; return its place (None: not in).
 
         Args:
@@ -161,14 +169,22 @@ class HighScores:
         if place is None:
             return None
         entries = self.table(key)
-        number = 1 + max((int(e.recording.rsplit("-", 1)[1].split(".")[0])
-                          for e in entries if e.recording), default=0)
+        number = 1 + max(
+            (int(e.recording.rsplit("-", 1)[1].split(".")[0]) for e in entries if e.recording),
+            default=0,
+        )
         relative = f"ghosts/{key}-{number}.json"
         recording.save(self.folder / relative)
         now = datetime.datetime.now(datetime.UTC).replace(microsecond=0).isoformat()
-        entry = Score(name=(name.strip() or "player")[:NAME_LENGTH], score_m=score_m,
-                      ranked_by=ranked_by, rms_m=rms_m, seed=recording.seed, date=now,
-                      recording=relative)
+        entry = Score(
+            name=(name.strip() or "player")[:NAME_LENGTH],
+            score_m=score_m,
+            ranked_by=ranked_by,
+            rms_m=rms_m,
+            seed=recording.seed,
+            date=now,
+            recording=relative,
+        )
         entries.insert(place - 1, entry)
         for dropped in entries[TABLE_SIZE:]:
             if dropped.recording:
@@ -202,8 +218,9 @@ class HighScores:
         lines = ["high scores"]
         for i, e in enumerate(entries, start=1):
             mark = ">" if i == highlight else " "
-            lines.append(f"{mark}{i:>2}. {e.name:<{NAME_LENGTH}} {100.0 * e.score_m:7.2f} cm  "
-                         f"{e.date[:10]}")
+            lines.append(
+                f"{mark}{i:>2}. {e.name:<{NAME_LENGTH}} {100.0 * e.score_m:7.2f} cm  {e.date[:10]}"
+            )
         return lines
 
 

@@ -105,8 +105,9 @@ class Session:
         self.sim = Simulation(
             self.level, backend=setup.backend, seed=setup.seed, duration_s=setup.duration_s
         )
-        self.controller = self._build(self.controller_name, self._extra_params.get(
-            self.controller_name))
+        self.controller = self._build(
+            self.controller_name, self._extra_params.get(self.controller_name)
+        )
         self.start_controller = self.controller_name
         self.start_params = controller_params(self.controller)
         self.inputs: list[Input] = []
@@ -304,9 +305,7 @@ class ReplayCursor:
                 session.switch_controller(item.controller, item.params)
                 continue
             if session.done:
-                raise RecordError(
-                    f"input {self.position - 1} comes after the run's last step"
-                )
+                raise RecordError(f"input {self.position - 1} comes after the run's last step")
             session.step(None if item is None else WheelSpeeds(item[0], item[1]))
             return True
         return False

@@ -42,9 +42,15 @@ class Stepper:
             in a game, none otherwise).
     """
 
-    def __init__(self, session: Session, *, manual: bool = False, speed: float = 1.0,
-                 replay: ReplayCursor | None = None, countdown_s: float | None = None
-                 ) -> None:
+    def __init__(
+        self,
+        session: Session,
+        *,
+        manual: bool = False,
+        speed: float = 1.0,
+        replay: ReplayCursor | None = None,
+        countdown_s: float | None = None,
+    ) -> None:
         self.session = session
         self.manual = manual
         self.replay = replay

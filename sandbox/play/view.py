@@ -84,7 +84,10 @@ class Viewport:
     """
 
     def __init__(
-        self, rect: tuple[int, int, int, int], width_m: float, height_m: float,
+        self,
+        rect: tuple[int, int, int, int],
+        width_m: float,
+        height_m: float,
         margin_m: float = MARGIN_M,
     ) -> None:
         x, y, w, h = rect

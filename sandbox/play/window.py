@@ -77,14 +77,22 @@ def init_display(headless: bool) -> str:
     Raises:
         NoDisplayError: no real video driver, and not headless.
     """
-    hint = "pass --headless to run without one, or replay a recording with " \
-           "`skidsteer replay --headless FILE`"
+    hint = (
+        "pass --headless to run without one, or replay a recording with "
+        "`skidsteer replay --headless FILE`"
+    )
     if headless:
         os.environ["SDL_VIDEODRIVER"] = "dummy"
-    elif (sys.platform.startswith("linux") and not os.environ.get("SDL_VIDEODRIVER")
-          and not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY")):
-        raise NoDisplayError(f"no display to open the play window on (neither DISPLAY nor "
-                             f"WAYLAND_DISPLAY is set): {hint}")
+    elif (
+        sys.platform.startswith("linux")
+        and not os.environ.get("SDL_VIDEODRIVER")
+        and not os.environ.get("DISPLAY")
+        and not os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise NoDisplayError(
+            f"no display to open the play window on (neither DISPLAY nor "
+            f"WAYLAND_DISPLAY is set): {hint}"
+        )
     os.environ.setdefault("SDL_WINDOWS_DPI_AWARENESS", "permonitorv2")
     try:
         pygame.display.init()
@@ -94,13 +102,16 @@ def init_display(headless: bool) -> str:
     asked = os.environ.get("SDL_VIDEODRIVER", "").lower()
     if driver in INVISIBLE_DRIVERS and asked not in INVISIBLE_DRIVERS:
         pygame.display.quit()
-        raise NoDisplayError(f"no display to open the play window on (SDL fell back to its "
-                             f"{driver!r} driver; is DISPLAY set?): {hint}")
+        raise NoDisplayError(
+            f"no display to open the play window on (SDL fell back to its "
+            f"{driver!r} driver; is DISPLAY set?): {hint}"
+        )
     return driver
 
 
-def open_window(title: str, size: tuple[int, int] | None = None, *,
-                headless: bool = False) -> pygame.Surface:
+def open_window(
+    title: str, size: tuple[int, int] | None = None, *, headless: bool = False
+) -> pygame.Surface:
     """Initialise the display and fonts and open a resizable window.
 
     Args:

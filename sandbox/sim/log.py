@@ -194,8 +194,7 @@ class RunLog:
             return np.asarray(self._rows, dtype=np.float64)
         self._flush()
         assert self._spill is not None
-        return np.memmap(self._spill, dtype=np.float64, mode="r",
-                         shape=(self._spilled, self.width))
+        return np.memmap(self._spill, dtype=np.float64, mode="r", shape=(self._spilled, self.width))
 
     def columns(self) -> dict[str, NDArray[np.float64]]:
         """Each column by name."""
@@ -229,10 +228,11 @@ class RunLog:
     def _write_all(self, writer: Any, upto_buffer: bool = True) -> None:
         """Every spilled row (in chunks), then (``upto_buffer``) the buffered ones."""
         if self._spill is not None and self._spilled:
-            data = np.memmap(self._spill, dtype=np.float64, mode="r",
-                             shape=(self._spilled, self.width))
+            data = np.memmap(
+                self._spill, dtype=np.float64, mode="r", shape=(self._spilled, self.width)
+            )
             for first in range(0, self._spilled, self.chunk_rows):
-                chunk = data[first:first + self.chunk_rows].tolist()
+                chunk = data[first : first + self.chunk_rows].tolist()
                 self._write_rows(writer, chunk, first)
             del data
         if upto_buffer:

@@ -62,9 +62,7 @@ def tracking_metrics(columns: dict[str, NDArray[np.float64]], criteria: Criteria
     after = t >= criteria.settle_after_s
     est_err = np.hypot(columns["x_est"] - columns["x"], columns["y_est"] - columns["y"])
     dt = float(t[1] - t[0]) if t.size > 1 else 0.0
-    effort = (
-        float(np.mean(columns["wl_cmd"] ** 2 + columns["wr_cmd"] ** 2)) if t.size else None
-    )
+    effort = float(np.mean(columns["wl_cmd"] ** 2 + columns["wr_cmd"] ** 2)) if t.size else None
     return {
         "max_position_error_m": _max(pos),
         "rms_position_error_m": _rms(pos),

@@ -240,7 +240,10 @@ def provenance() -> dict[str, Any]:
         try:
             done = subprocess.run(
                 ["git", "-C", str(source), "rev-parse", "HEAD"],
-                capture_output=True, text=True, timeout=5, check=False,
+                capture_output=True,
+                text=True,
+                timeout=5,
+                check=False,
             )
             commit = done.stdout.strip() or None if done.returncode == 0 else None
         except (OSError, subprocess.SubprocessError):

@@ -58,8 +58,10 @@ def check_run(level: Level, seed: int, duration_s: float | None) -> None:
         raise SandboxError(f"seed (--seed): expected an integer in 0..2**63-1 (got {seed!r})")
     if duration_s is None:
         return
-    if isinstance(duration_s, bool) or not isinstance(duration_s, numbers.Real) or not (
-        math.isfinite(duration_s) and duration_s > 0
+    if (
+        isinstance(duration_s, bool)
+        or not isinstance(duration_s, numbers.Real)
+        or not (math.isfinite(duration_s) and duration_s > 0)
     ):
         raise SandboxError(
             f"duration_s (--duration): expected a positive finite number [s] (got {duration_s!r})"
@@ -112,9 +114,7 @@ def command_to_wheels(command: Command, level: Level) -> WheelSpeeds:
         values = (command.left, command.right)
         wheels = command
     else:
-        raise CommandError(
-            f"expected a TwistCommand or WheelSpeeds, got {type(command).__name__}"
-        )
+        raise CommandError(f"expected a TwistCommand or WheelSpeeds, got {type(command).__name__}")
     for value in values:
         numeric = type(value) is float or isinstance(value, numbers.Real)
         if not numeric or not math.isfinite(value):
@@ -165,8 +165,9 @@ class Simulation:
             raise
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
             raise LevelError(
-                "<level>", "robot", f"the {backend} backend cannot simulate this level: "
-                f"{type(exc).__name__}: {exc}",
+                "<level>",
+                "robot",
+                f"the {backend} backend cannot simulate this level: {type(exc).__name__}: {exc}",
             ) from None
         self.sensor: PoseSensor = make_sensor(level, self.rng.sensor)
         self.control_dt = 1.0 / timing.control_hz
@@ -234,7 +235,11 @@ class Simulation:
         self._reading = self.sensor.measure(state, self.backend.rock_poses())
         self._reference = self.trajectory.sample(self.time)
         self._obs = Observation(
-            self.time, self.control_dt, self._reading.pose, self._reference, state.wheels,
+            self.time,
+            self.control_dt,
+            self._reading.pose,
+            self._reference,
+            state.wheels,
             self._reading.fresh,
         )
         return self._obs

@@ -87,8 +87,10 @@ class RobotSpec(BaseModel):
         ),
     )
     battery_voltage_v: float = Field(
-        7.2, gt=0, description="Battery voltage V_b that saturates the motor voltage [V] "
-        "(the RP6's six NiMH cells). Assumption."
+        7.2,
+        gt=0,
+        description="Battery voltage V_b that saturates the motor voltage [V] "
+        "(the RP6's six NiMH cells). Assumption.",
     )
     motor_resistance_ohm: float = Field(
         5.0, gt=0, description="Armature resistance R_a of each track motor [ohm]. Assumption."
@@ -97,27 +99,35 @@ class RobotSpec(BaseModel):
         0.005, gt=0, description="Motor torque constant k_t [N m/A]. Assumption."
     )
     motor_back_emf_v_s_per_rad: float = Field(
-        0.005, gt=0, description="Motor back-EMF constant k_e [V s/rad] (motor side). "
-        "Assumption: k_e = k_t in SI units."
+        0.005,
+        gt=0,
+        description="Motor back-EMF constant k_e [V s/rad] (motor side). "
+        "Assumption: k_e = k_t in SI units.",
     )
     gear_ratio: float = Field(
-        120.0, gt=0, description="Gearbox ratio G, motor turns per wheel turn [-]. Assumption: "
-        "no-load wheel speed V_b / (k_e G) = 12 rad/s (0.30 m/s)."
+        120.0,
+        gt=0,
+        description="Gearbox ratio G, motor turns per wheel turn [-]. Assumption: "
+        "no-load wheel speed V_b / (k_e G) = 12 rad/s (0.30 m/s).",
     )
     gear_efficiency: float = Field(
         0.6, gt=0, le=1, description="Gearbox and chain efficiency eta [-]. Assumption."
     )
     wheel_inertia_kgm2: float = Field(
-        3e-4, gt=0, description="Inertia J of a track's drive seen at the sprocket: rotor "
-        "times G^2, wheels, belt [kg m^2]. Assumption (rotor about 2e-8 kg m^2)."
+        3e-4,
+        gt=0,
+        description="Inertia J of a track's drive seen at the sprocket: rotor "
+        "times G^2, wheels, belt [kg m^2]. Assumption (rotor about 2e-8 kg m^2).",
     )
     speed_loop_kp_v_s_per_rad: float = Field(
-        10.0, ge=0, description="Proportional gain k_p of each track's speed loop "
-        "[V s/rad]. Assumption."
+        10.0,
+        ge=0,
+        description="Proportional gain k_p of each track's speed loop [V s/rad]. Assumption.",
     )
     speed_loop_ki_v_per_rad: float = Field(
-        1000.0, ge=0, description="Integral gain k_i of each track's speed loop [V/rad]. "
-        "Assumption."
+        1000.0,
+        ge=0,
+        description="Integral gain k_i of each track's speed loop [V/rad]. Assumption.",
     )
 
     @model_validator(mode="after")
@@ -182,8 +192,9 @@ class RobotSpec(BaseModel):
         xs = np.concatenate([xs_track, xs_track])
         ys = np.concatenate([np.full(n, c), np.full(n, -c)])
         side = np.concatenate([np.zeros(n, dtype=np.int64), np.ones(n, dtype=np.int64)])
-        loads = support_loads(xs, ys, self.mass_kg * GRAVITY, self.com_offset_x_m,
-                              self.com_offset_y_m)
+        loads = support_loads(
+            xs, ys, self.mass_kg * GRAVITY, self.com_offset_x_m, self.com_offset_y_m
+        )
         return ContactLayout(x_m=xs, y_m=ys, side=side, loads_n=loads)
 
 

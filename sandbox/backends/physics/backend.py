@@ -222,14 +222,16 @@ class PhysicsBackend:
             lx, ly = qx, qy  # where the conductances were taken, end-of-step frame
             for _it in range(RELINEARISATIONS + 1):
                 sums = sums_of(px, py, pw, radius * wl, radius * wr, eps2, terms, sqrt, 0.0)
-                row_l = belt_row(w0l, wl, volts_l, mode_l, sums.belt_left, sums.cond_left,
-                                 motor, dt)
-                row_r = belt_row(w0r, wr, volts_r, mode_r, sums.belt_right, sums.cond_right,
-                                 motor, dt)
-                coupled = couple(sums, (*row_l, *row_r), (w0l - wl, w0r - wr), self._levers,
-                                 radius, dt)
-                fx, fy, tq = implicit_wrench(coupled, mass, inertia, dt, qx - px, qy - py,
-                                             w - pw)
+                row_l = belt_row(
+                    w0l, wl, volts_l, mode_l, sums.belt_left, sums.cond_left, motor, dt
+                )
+                row_r = belt_row(
+                    w0r, wr, volts_r, mode_r, sums.belt_right, sums.cond_right, motor, dt
+                )
+                coupled = couple(
+                    sums, (*row_l, *row_r), (w0l - wl, w0r - wr), self._levers, radius, dt
+                )
+                fx, fy, tq = implicit_wrench(coupled, mass, inertia, dt, qx - px, qy - py, w - pw)
                 ex, ey, ew = qx + dt * fx / mass, qy + dt * fy / mass, w + dt * tq / inertia
                 moved = (ex - px, ew - pw)
                 wl_lin, wr_lin = wl, wr
@@ -239,7 +241,8 @@ class PhysicsBackend:
                 mode_l = voltage_mode(w0l, wl, volts_l, mode_l, motor, dt)
                 mode_r = voltage_mode(w0r, wr, volts_r, mode_r, motor, dt)
                 gap = relinearisation_gap(ex, ey, ew, lx, ly, pw) + radius * (
-                    abs(wl - wl_lin) + abs(wr - wr_lin))
+                    abs(wl - wl_lin) + abs(wr - wr_lin)
+                )
                 px, py, pw = ex, ey, ew
                 lx, ly = ex, ey
                 if gap < SETTLED_MPS and mode_l == used_l and mode_r == used_r:
@@ -253,14 +256,24 @@ class PhysicsBackend:
                 # take their step again against the body's actual velocity (held there).
                 vwx, vwy = body.velocity
                 co, si = body.rotation_vector
-                sums = sums_of(co * vwx + si * vwy, co * vwy - si * vwx,
-                               body.angular_velocity, radius * w0l, radius * w0r, eps2,
-                               terms, sqrt, 0.0)
+                sums = sums_of(
+                    co * vwx + si * vwy,
+                    co * vwy - si * vwx,
+                    body.angular_velocity,
+                    radius * w0l,
+                    radius * w0r,
+                    eps2,
+                    terms,
+                    sqrt,
+                    0.0,
+                )
                 used_l, used_r = mode_l, mode_r
-                row_l = belt_row(w0l, w0l, volts_l, used_l, sums.belt_left, sums.cond_left,
-                                 motor, dt)
-                row_r = belt_row(w0r, w0r, volts_r, used_r, sums.belt_right,
-                                 sums.cond_right, motor, dt)
+                row_l = belt_row(
+                    w0l, w0l, volts_l, used_l, sums.belt_left, sums.cond_left, motor, dt
+                )
+                row_r = belt_row(
+                    w0r, w0r, volts_r, used_r, sums.belt_right, sums.cond_right, motor, dt
+                )
                 wl = belt_speed(w0l, row_l, sums.cond_left, lever_l, (0.0, 0.0), radius, dt)
                 wr = belt_speed(w0r, row_r, sums.cond_right, lever_r, (0.0, 0.0), radius, dt)
                 mode_l = voltage_mode(w0l, wl, volts_l, mode_l, motor, dt)
@@ -324,12 +337,17 @@ class PhysicsBackend:
         terms = self._terms(body, body.rotation_vector)
         return list(self._flat) if terms is None else terms
 
-    def _terms(
-        self, body: pymunk.Body, rotation: tuple[float, float]
-    ) -> list[ContactTerms] | None:
+    def _terms(self, body: pymunk.Body, rotation: tuple[float, float]) -> list[ContactTerms] | None:
         """The contacts at this pose (``None``: the flat ground's, see :func:`pose_terms`)."""
-        return pose_terms(self._spec, self._layout, self._terrain, self._coefficients,
-                          [self._bumps[i] for i in self._on_bumps], body.position, rotation)
+        return pose_terms(
+            self._spec,
+            self._layout,
+            self._terrain,
+            self._coefficients,
+            [self._bumps[i] for i in self._on_bumps],
+            body.position,
+            rotation,
+        )
 
     def _build_space(self, pose: Pose) -> None:
         space = new_space()
@@ -367,8 +385,9 @@ class PhysicsBackend:
 
         for kind in (COLLISION_WALL, COLLISION_ROCK):
             space.on_collision(COLLISION_ROBOT, kind, begin=touch_begin, separate=touch_separate)
-        space.on_collision(COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin,
-                           separate=bump_separate)
+        space.on_collision(
+            COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin, separate=bump_separate
+        )
 
         self._space, self._body = space, body
         self._rock_bodies = rock_bodies

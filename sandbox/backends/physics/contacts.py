@@ -74,16 +74,24 @@ def contact_terms(
     ):
         n = load * keep[side]
         terms.append(
-            ContactTerms(x - cgx, y - cgy, side, n * mu_long[k], n * mu_lat[k], n * roll[k],
-                         0.0, 0.0)
+            ContactTerms(
+                x - cgx, y - cgy, side, n * mu_long[k], n * mu_lat[k], n * roll[k], 0.0, 0.0
+            )
         )
     for pivot in pivots:
         n = pivot.fraction * layout.side_loads[pivot.side]
         grip = n * pivot.grip
         terms.append(
-            ContactTerms(pivot.x - cgx, pivot.y - cgy, pivot.side, grip * spec.mu_long,
-                         grip * spec.mu_lat, n * spec.rolling_resistance, pivot.push_x,
-                         pivot.push_y)
+            ContactTerms(
+                pivot.x - cgx,
+                pivot.y - cgy,
+                pivot.side,
+                grip * spec.mu_long,
+                grip * spec.mu_lat,
+                n * spec.rolling_resistance,
+                pivot.push_x,
+                pivot.push_y,
+            )
         )
     return terms
 

@@ -261,8 +261,7 @@ def flat_tracks(contacts: Sequence[ContactTerms]) -> tuple[FlatTrack, ...]:
         for c in own[1:]:
             n_roll = n_roll + c.n_roll
         samples = tuple(
-            (c.a, c.n_mu_long, c.n_mu_lat, c.n_mu_lat * c.a, c.n_mu_lat * c.a * c.a)
-            for c in own
+            (c.a, c.n_mu_long, c.n_mu_lat, c.n_mu_lat * c.a, c.n_mu_lat * c.a * c.a) for c in own
         )
         tracks.append(FlatTrack(side, own[0].b, n_roll, samples))
     return tuple(tracks)
@@ -350,7 +349,12 @@ def relinearisation_gap(ex: Num, ey: Num, ew: Num, px: Num, py: Num, pw: Num) ->
 
 
 def implicit_wrench(
-    sums: StepSums, mass: Num, inertia: Num, dt: float, turn_x: Num, turn_y: Num,
+    sums: StepSums,
+    mass: Num,
+    inertia: Num,
+    dt: float,
+    turn_x: Num,
+    turn_y: Num,
     turn_w: Num = 0.0,
 ) -> tuple[Num, Num, Num]:
     """The wrench that moves the body by the linearly implicit step in one explicit step.

@@ -98,7 +98,9 @@ def motor_constants(spec: RobotSpec, dt: float) -> MotorConstants:
     """
     gear = spec.gear_ratio
     return MotorConstants(
-        gain=spec.gear_efficiency * gear * spec.motor_torque_constant_nm_per_a
+        gain=spec.gear_efficiency
+        * gear
+        * spec.motor_torque_constant_nm_per_a
         / spec.motor_resistance_ohm,
         emf=spec.motor_back_emf_v_s_per_rad * gear,
         volts=spec.battery_voltage_v,
@@ -140,8 +142,14 @@ def drive_begin(drive: TrackDrive, command: Num, c: MotorConstants, dt: float) -
 
 
 def belt_row(
-    w0: Num, w_est: Num, volts0: Num, mode: Num, belt: Num, conductance: Num,
-    c: MotorConstants, dt: float,
+    w0: Num,
+    w_est: Num,
+    volts0: Num,
+    mode: Num,
+    belt: Num,
+    conductance: Num,
+    c: MotorConstants,
+    dt: float,
 ) -> tuple[Num, Num]:
     """The belt's row of the coupled implicit step, h (W+ - W) / dt = r + R G (dv_x - b dr).
 
@@ -174,8 +182,12 @@ def belt_row(
 
 
 def couple(
-    sums: StepSums, rows: tuple[Num, Num, Num, Num], offset: tuple[Num, Num],
-    lever: tuple[Num, Num], radius: Num, dt: float,
+    sums: StepSums,
+    rows: tuple[Num, Num, Num, Num],
+    offset: tuple[Num, Num],
+    lever: tuple[Num, Num],
+    radius: Num,
+    dt: float,
 ) -> StepSums:
     """Fold both belt rows into the body's sums (the Schur complement of the belts).
 
@@ -213,8 +225,13 @@ def couple(
 
 
 def belt_speed(
-    w0: Num, row: tuple[Num, Num], conductance: Num, lever: Num, moved: tuple[Num, Num],
-    radius: Num, dt: float,
+    w0: Num,
+    row: tuple[Num, Num],
+    conductance: Num,
+    lever: Num,
+    moved: tuple[Num, Num],
+    radius: Num,
+    dt: float,
 ) -> Num:
     """The belt's end-of-step speed W+ [rad/s] once the body's step is known.
 
@@ -232,9 +249,7 @@ def belt_speed(
     return w0 + dt * ((r + radius * conductance * (dx - lever * dw)) / h)
 
 
-def voltage_mode(
-    w0: Num, w_new: Num, volts0: Num, prev: Num, c: MotorConstants, dt: float
-) -> Num:
+def voltage_mode(w0: Num, w_new: Num, volts0: Num, prev: Num, c: MotorConstants, dt: float) -> Num:
     """The branch the step's end lies on: 0 below saturation, +1 / -1 at +V_b / -V_b.
 
     A solve on one saturated branch that ends beyond the other one moves to the branch
@@ -246,8 +261,15 @@ def voltage_mode(
 
 
 def drive_end(
-    drive: TrackDrive, ref: Num, w_new: Num, volts0: Num, mode: Num, c: MotorConstants,
-    dt: float, minimum: Callable[[Num, Num], Num], maximum: Callable[[Num, Num], Num],
+    drive: TrackDrive,
+    ref: Num,
+    w_new: Num,
+    volts0: Num,
+    mode: Num,
+    c: MotorConstants,
+    dt: float,
+    minimum: Callable[[Num, Num], Num],
+    maximum: Callable[[Num, Num], Num],
 ) -> tuple[TrackDrive, Num]:
     """The drive's state after the step, the integral held while saturated (anti-windup).
 

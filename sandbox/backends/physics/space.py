@@ -119,9 +119,7 @@ def add_rock(space: pymunk.Space, rock: Rock) -> tuple[pymunk.Body | None, pymun
         shape = pymunk.Circle(space.static_body, rock.radius_m, (rock.x_m, rock.y_m))
         body = None
     else:
-        body = pymunk.Body(
-            rock.mass_kg, pymunk.moment_for_circle(rock.mass_kg, 0.0, rock.radius_m)
-        )
+        body = pymunk.Body(rock.mass_kg, pymunk.moment_for_circle(rock.mass_kg, 0.0, rock.radius_m))
         body.position = (rock.x_m, rock.y_m)
         shape = pymunk.Circle(body, rock.radius_m)
         space.add(body)

@@ -45,9 +45,16 @@ def cache_dir() -> Path:
 def cache_key(camera: CameraSpec, arena: Arena, seed: int = SEED) -> str:
     """The SHA-256 of the camera, the arena, the seed and the calibration code."""
     digest = hashlib.sha256()
-    digest.update(json.dumps({"camera": camera.model_dump(mode="json"),
-                              "arena": arena.model_dump(mode="json"), "seed": seed},
-                             sort_keys=True).encode())
+    digest.update(
+        json.dumps(
+            {
+                "camera": camera.model_dump(mode="json"),
+                "arena": arena.model_dump(mode="json"),
+                "seed": seed,
+            },
+            sort_keys=True,
+        ).encode()
+    )
     for module in (calibration_module, camera_module, render_module):
         if module.__file__ is not None:
             digest.update(Path(module.__file__).read_bytes())

@@ -21,7 +21,6 @@ if TYPE_CHECKING:
     from sandbox.sim.runner import RunResult
 
 
-
 def run_batch(
     levels: Sequence[Level],
     controller: str,
@@ -61,11 +60,14 @@ def run_batch(
     from sandbox.sim.runner import RunResult, controller_parameters, make_summary
     from sandbox.sim.simulation import Simulation, command_to_wheels
 
-    timings = {(lv.timing.control_hz, lv.timing.duration_s if duration_s is None else duration_s)
-               for lv in levels}
+    timings = {
+        (lv.timing.control_hz, lv.timing.duration_s if duration_s is None else duration_s)
+        for lv in levels
+    }
     if len(timings) != 1:
-        raise LevelError("<batch>", "timing", "every level of a batch needs the same control "
-                         "rate and duration")
+        raise LevelError(
+            "<batch>", "timing", "every level of a batch needs the same control rate and duration"
+        )
     seeds = [lv.seed for lv in levels] if seeds is None else list(seeds)
     if len(seeds) != len(levels):
         raise ValueError(f"expected {len(levels)} seeds, got {len(seeds)}")
@@ -125,8 +127,9 @@ def run_batch(
     wall = time.perf_counter() - start
     results = []
     for i, (sim, ctrl) in enumerate(zip(sims, ctrls, strict=True)):
-        summary = make_summary(sim, controller, controller_params(ctrl), wall / n, errors[i],
-                               level_file)
+        summary = make_summary(
+            sim, controller, controller_params(ctrl), wall / n, errors[i], level_file
+        )
         # A stopped robot's physics went on (commanded to rest); report its run's figures.
         summary["physics_steps"] = sim.step_index * substeps
         if i in stopped_contacts:
@@ -150,14 +153,28 @@ def _log_step(sim: Any, wheels: WheelSpeeds) -> None:
     err = TrackingError.between(pose, ref.pose)
     sim.log.append(
         (
-            sim.time, pose.x, pose.y, pose.theta,
-            reading.pose.x, reading.pose.y, reading.pose.theta,
-            float(reading.fresh), float(reading.detected),
-            ref.x, ref.y, ref.theta,
-            err.e1, err.e2, wrap_angle(err.e3),
-            wheels.left, wheels.right,
-            state.wheels.left, state.wheels.right,
-            state.twist.u, state.twist.v, state.twist.r,
+            sim.time,
+            pose.x,
+            pose.y,
+            pose.theta,
+            reading.pose.x,
+            reading.pose.y,
+            reading.pose.theta,
+            float(reading.fresh),
+            float(reading.detected),
+            ref.x,
+            ref.y,
+            ref.theta,
+            err.e1,
+            err.e2,
+            wrap_angle(err.e3),
+            wheels.left,
+            wheels.right,
+            state.wheels.left,
+            state.wheels.right,
+            state.twist.u,
+            state.twist.v,
+            state.twist.r,
             float(sim.backend.contacts),
             *reading_columns(reading),
         ),

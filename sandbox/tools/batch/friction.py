@@ -54,21 +54,46 @@ FloatArray = NDArray[np.float64]
 OwnTerms = Callable[[int, tuple[float, float], tuple[float, float]], list[ContactTerms] | None]
 """Robot i's own contacts at a position and rotation, or None for its flat-ground ones."""
 
-_SCALARS = ("eps2", "radius", "lag", "wmax", "mass", "inertia", "top_speed", "gain", "emf",
-            "volts", "kp", "ki", "wheel_inertia", "lever_l", "lever_r")
+_SCALARS = (
+    "eps2",
+    "radius",
+    "lag",
+    "wmax",
+    "mass",
+    "inertia",
+    "top_speed",
+    "gain",
+    "emf",
+    "volts",
+    "kp",
+    "ki",
+    "wheel_inertia",
+    "lever_l",
+    "lever_r",
+)
 
 
 def _scalars(spec: RobotSpec, dt: float) -> dict[str, float]:
     eps = spec.slip_epsilon_mps
     motor = motor_constants(spec, dt)
     lever_l, lever_r = track_levers(spec)
-    return {"eps2": eps * eps, "radius": spec.wheel_radius_m,
-            "lag": lag_factor(dt, spec.wheel_time_constant_s),
-            "wmax": spec.max_wheel_speed_radps, "mass": spec.mass_kg,
-            "inertia": spec.moment_of_inertia, "top_speed": spec.max_track_speed_mps,
-            "gain": motor.gain, "emf": motor.emf, "volts": motor.volts, "kp": motor.kp,
-            "ki": motor.ki, "wheel_inertia": motor.inertia, "lever_l": lever_l,
-            "lever_r": lever_r}
+    return {
+        "eps2": eps * eps,
+        "radius": spec.wheel_radius_m,
+        "lag": lag_factor(dt, spec.wheel_time_constant_s),
+        "wmax": spec.max_wheel_speed_radps,
+        "mass": spec.mass_kg,
+        "inertia": spec.moment_of_inertia,
+        "top_speed": spec.max_track_speed_mps,
+        "gain": motor.gain,
+        "emf": motor.emf,
+        "volts": motor.volts,
+        "kp": motor.kp,
+        "ki": motor.ki,
+        "wheel_inertia": motor.inertia,
+        "lever_l": lever_l,
+        "lever_r": lever_r,
+    }
 
 
 def flat_terms(spec: RobotSpec) -> list[ContactTerms]:
@@ -92,8 +117,16 @@ class Constants:
     def motor(self) -> MotorConstants:
         """The drives' constants over robots (``motors.motor_constants``)."""
         v = self.values
-        return MotorConstants(v["gain"], v["emf"], v["volts"], v["kp"], v["ki"],
-                              v["wheel_inertia"], v["lag"], v["radius"])
+        return MotorConstants(
+            v["gain"],
+            v["emf"],
+            v["volts"],
+            v["kp"],
+            v["ki"],
+            v["wheel_inertia"],
+            v["lag"],
+            v["radius"],
+        )
 
     @classmethod
     def of(cls, specs: Sequence[RobotSpec], dt: float) -> Constants:
@@ -128,8 +161,10 @@ def cos_sin(x: FloatArray) -> tuple[FloatArray, FloatArray]:
     numpy's SIMD versions may differ from them in the last bit.
     """
     values = x.tolist()
-    return (np.fromiter(map(math.cos, values), np.float64, x.size),
-            np.fromiter(map(math.sin, values), np.float64, x.size))
+    return (
+        np.fromiter(map(math.cos, values), np.float64, x.size),
+        np.fromiter(map(math.sin, values), np.float64, x.size),
+    )
 
 
 class Drives:
@@ -191,20 +226,31 @@ def batch_step(
     mine: dict[int, list[ContactTerms]] = {}
     if own_terms is not None:
         for i in own:
-            terms = own_terms(i, (float(snap[i, 1]), float(snap[i, 2])),
-                              (float(co[i]), float(si[i])))
+            terms = own_terms(
+                i, (float(snap[i, 1]), float(snap[i, 2])), (float(co[i]), float(si[i]))
+            )
             if terms is not None:
                 mine[i] = terms
 
-    def sums_at(ux: FloatArray, uy: FloatArray, uw: FloatArray, vl: FloatArray,
-                vr: FloatArray) -> StepSums:
+    def sums_at(
+        ux: FloatArray, uy: FloatArray, uw: FloatArray, vl: FloatArray, vr: FloatArray
+    ) -> StepSums:
         sums = flat_sums(ux, uy, uw, vl, vr, eps2, k.tracks, np.sqrt, zeros)
         if not mine:
             return sums
         columns = [np.array(v, dtype=np.float64) for v in sums]
         for i, terms in mine.items():
-            one = step_sums(float(ux[i]), float(uy[i]), float(uw[i]), float(vl[i]),
-                            float(vr[i]), float(eps2[i]), terms, math.sqrt, 0.0)
+            one = step_sums(
+                float(ux[i]),
+                float(uy[i]),
+                float(uw[i]),
+                float(vl[i]),
+                float(vr[i]),
+                float(eps2[i]),
+                terms,
+                math.sqrt,
+                0.0,
+            )
             for column, value in zip(columns, one, strict=True):
                 column[i] = value
         return StepSums(*columns)
@@ -228,8 +274,7 @@ def batch_step(
     for _it in range(RELINEARISATIONS + 1):
         sums = sums_at(px, py, pw, radius * wl, radius * wr)
         row_l = belt_row(w0l, wl, volts_l, mode_l, sums.belt_left, sums.cond_left, motor, dt)
-        row_r = belt_row(w0r, wr, volts_r, mode_r, sums.belt_right, sums.cond_right, motor,
-                         dt)
+        row_r = belt_row(w0r, wr, volts_r, mode_r, sums.belt_right, sums.cond_right, motor, dt)
         coupled = couple(sums, (*row_l, *row_r), (w0l - wl, w0r - wr), levers, radius, dt)
         nfx, nfy, ntq = implicit_wrench(coupled, mass, inertia, dt, qx - px, qy - py, w - pw)
         fx, fy = np.where(active, nfx, fx), np.where(active, nfy, fy)
@@ -240,8 +285,7 @@ def batch_step(
         nwr = belt_speed(w0r, row_r, sums.cond_right, levers[1], moved, radius, dt)
         nmode_l = voltage_mode(w0l, nwl, volts_l, mode_l, motor, dt)
         nmode_r = voltage_mode(w0r, nwr, volts_r, mode_r, motor, dt)
-        gap = relinearisation_gap(ex, ey, ew, lx, ly, pw) + radius * (
-            abs(nwl - wl) + abs(nwr - wr))
+        gap = relinearisation_gap(ex, ey, ew, lx, ly, pw) + radius * (abs(nwl - wl) + abs(nwr - wr))
         settled = (gap < SETTLED_MPS) & (nmode_l == mode_l) & (nmode_r == mode_r)
         wl, wr = np.where(active, nwl, wl), np.where(active, nwr, wr)
         used_l, used_r = np.where(active, mode_l, used_l), np.where(active, mode_r, used_r)
@@ -257,8 +301,12 @@ def batch_step(
     def finish(touching: dict[int, FloatArray]) -> None:
         nonlocal wl, wr, used_l, used_r, mode_l, mode_r
         wl, wr = wl.copy(), wr.copy()
-        used_l, used_r, mode_l, mode_r = (used_l.copy(), used_r.copy(), mode_l.copy(),
-                                          mode_r.copy())
+        used_l, used_r, mode_l, mode_r = (
+            used_l.copy(),
+            used_r.copy(),
+            mode_l.copy(),
+            mode_r.copy(),
+        )
         for i, rec in touching.items():
             # As the physics backend: the belts retake their step at the actual velocity.
             c, s_ = math.cos(float(rec[0])), math.sin(float(rec[0]))
@@ -268,28 +316,46 @@ def batch_step(
             a_l, a_r = float(w0l[i]), float(w0r[i])
             terms = mine.get(i)
             if terms is None:
-                sums = flat_sums(c * bvx + s_ * bvy, c * bvy - s_ * bvx, bw, r_i * a_l,
-                                 r_i * a_r, float(eps2[i]), one[1], math.sqrt, 0.0)
+                sums = flat_sums(
+                    c * bvx + s_ * bvy,
+                    c * bvy - s_ * bvx,
+                    bw,
+                    r_i * a_l,
+                    r_i * a_r,
+                    float(eps2[i]),
+                    one[1],
+                    math.sqrt,
+                    0.0,
+                )
             else:
-                sums = step_sums(c * bvx + s_ * bvy, c * bvy - s_ * bvx, bw, r_i * a_l,
-                                 r_i * a_r, float(eps2[i]), terms, math.sqrt, 0.0)
+                sums = step_sums(
+                    c * bvx + s_ * bvy,
+                    c * bvy - s_ * bvx,
+                    bw,
+                    r_i * a_l,
+                    r_i * a_r,
+                    float(eps2[i]),
+                    terms,
+                    math.sqrt,
+                    0.0,
+                )
             m1 = one[0]
             ml, mr = float(mode_l[i]), float(mode_r[i])
             vl_i, vr_i = float(volts_l[i]), float(volts_r[i])
             row_l = belt_row(a_l, a_l, vl_i, ml, sums.belt_left, sums.cond_left, m1, dt)
             row_r = belt_row(a_r, a_r, vr_i, mr, sums.belt_right, sums.cond_right, m1, dt)
-            nl = belt_speed(a_l, row_l, sums.cond_left, float(levers[0][i]), (0.0, 0.0), r_i,
-                            dt)
-            nr = belt_speed(a_r, row_r, sums.cond_right, float(levers[1][i]), (0.0, 0.0),
-                            r_i, dt)
+            nl = belt_speed(a_l, row_l, sums.cond_left, float(levers[0][i]), (0.0, 0.0), r_i, dt)
+            nr = belt_speed(a_r, row_r, sums.cond_right, float(levers[1][i]), (0.0, 0.0), r_i, dt)
             wl[i], wr[i] = nl, nr
             used_l[i], used_r[i] = ml, mr
             mode_l[i] = voltage_mode(a_l, nl, vl_i, ml, m1, dt)
             mode_r[i] = voltage_mode(a_r, nr, vr_i, mr, m1, dt)
-        drives.left, _ = drive_end(drive_l, ref_l, wl, volts_l, used_l, motor, dt,
-                                   np.minimum, np.maximum)
-        drives.right, _ = drive_end(drive_r, ref_r, wr, volts_r, used_r, motor, dt,
-                                    np.minimum, np.maximum)
+        drives.left, _ = drive_end(
+            drive_l, ref_l, wl, volts_l, used_l, motor, dt, np.minimum, np.maximum
+        )
+        drives.right, _ = drive_end(
+            drive_r, ref_r, wr, volts_r, used_r, motor, dt, np.minimum, np.maximum
+        )
         drives.modes = (mode_l, mode_r)
 
     return co * fx - si * fy, si * fx + co * fy, tq, finish
@@ -299,8 +365,18 @@ def _one(k: Constants, i: int) -> tuple[MotorConstants, tuple[FlatTrack, ...]]:
     """Robot ``i``'s drive constants and flat tracks as plain floats."""
     m = k.motor
     motor = MotorConstants(*(float(v[i]) for v in m))
-    terms = [ContactTerms(float(t.a[i]), float(t.b[i]), t.side, float(t.n_mu_long[i]),
-                          float(t.n_mu_lat[i]), float(t.n_roll[i]), float(t.push_x[i]),
-                          float(t.push_y[i])) for t in k.flat]
+    terms = [
+        ContactTerms(
+            float(t.a[i]),
+            float(t.b[i]),
+            t.side,
+            float(t.n_mu_long[i]),
+            float(t.n_mu_lat[i]),
+            float(t.n_roll[i]),
+            float(t.push_x[i]),
+            float(t.push_y[i]),
+        )
+        for t in k.flat
+    ]
     tracks = flat_tracks(terms)
     return motor, tracks

@@ -48,8 +48,11 @@ from sandbox.world.types import Pose, WheelSpeeds
 
 FloatArray = NDArray[np.float64]
 
-_READ = pmb.BodyFields.ANGLE | pmb.BodyFields.POSITION | pmb.BodyFields.VELOCITY | (
-    pmb.BodyFields.ANGULAR_VELOCITY
+_READ = (
+    pmb.BodyFields.ANGLE
+    | pmb.BodyFields.POSITION
+    | pmb.BodyFields.VELOCITY
+    | (pmb.BodyFields.ANGULAR_VELOCITY)
 )
 _WRITE = pmb.BodyFields.FORCE | pmb.BodyFields.TORQUE
 
@@ -63,12 +66,16 @@ def check_compatible(levels: Sequence[Level], first: Level | None = None) -> Non
     for i, level in enumerate(levels):
         for what, a, b in (
             ("timing.physics_hz", level.timing.physics_hz, first.timing.physics_hz),
-            ("robot.contacts_per_track", level.robot.contacts_per_track,
-             first.robot.contacts_per_track),
+            (
+                "robot.contacts_per_track",
+                level.robot.contacts_per_track,
+                first.robot.contacts_per_track,
+            ),
         ):
             if a != b:
                 raise LevelError(
-                    f"<batch level {i}>", what,
+                    f"<batch level {i}>",
+                    what,
                     f"every level of a batch must have the same {what} ({b!r}), got {a!r}",
                 )
 
@@ -155,8 +162,7 @@ class BatchPhysics:
             return
         self._shared = new_space()
         self._free = []
-        self._worlds = [World(level, pose) for level, pose in zip(self.levels, poses,
-                                                                   strict=True)]
+        self._worlds = [World(level, pose) for level, pose in zip(self.levels, poses, strict=True)]
         self._obstacles = _Obstacles(self._worlds)
         self._wl[:] = 0.0
         self._wr[:] = 0.0
@@ -215,9 +221,12 @@ class BatchPhysics:
         """Robot ``i``'s true state, as ``PhysicsBackend.state`` gives it."""
         if not self.vectorized:
             return self._backends[i].state()
-        return robot_state(self._worlds[i].body, self.levels[i].robot,
-                           int(self._robot_steps[i]) * self.dt,
-                           WheelSpeeds(float(self._wl[i]), float(self._wr[i])))
+        return robot_state(
+            self._worlds[i].body,
+            self.levels[i].robot,
+            int(self._robot_steps[i]) * self.dt,
+            WheelSpeeds(float(self._wl[i]), float(self._wr[i])),
+        )
 
     def rock_poses(self, i: int) -> list[Pose]:
         """Robot ``i``'s rocks, in the order of its level's stone list."""
@@ -250,8 +259,9 @@ class BatchPhysics:
         cmd_l = np.minimum(wmax, np.maximum(-wmax, cmd_l))
         cmd_r = np.minimum(wmax, np.maximum(-wmax, cmd_r))
         if not self.vectorized:
-            for backend, wl_cmd, wr_cmd in zip(self._backends, cmd_l.tolist(), cmd_r.tolist(),
-                                               strict=True):
+            for backend, wl_cmd, wr_cmd in zip(
+                self._backends, cmd_l.tolist(), cmd_r.tolist(), strict=True
+            ):
                 backend.advance(WheelSpeeds(wl_cmd, wr_cmd), steps)
             self._steps += steps
             return
@@ -301,8 +311,7 @@ class BatchPhysics:
                     contact_steps[i] += 1
                     body = worlds[i].body
                     bvx, bvy = body.velocity
-                    touched[i] = np.array((body.angle, 0.0, 0.0, bvx, bvy,
-                                           body.angular_velocity))
+                    touched[i] = np.array((body.angle, 0.0, 0.0, bvx, bvy, body.angular_velocity))
             finish(touched)
 
         self._wl, self._wr = drives.left.speed.copy(), drives.right.speed.copy()
@@ -321,8 +330,9 @@ class BatchPhysics:
         if own.terrain.empty and not world.on_bumps:
             return None
         bumps = [world.bumps[j] for j in world.on_bumps]
-        return pose_terms(own.spec, own.layout, own.terrain, own.coefficients, bumps,
-                          position, rotation)
+        return pose_terms(
+            own.spec, own.layout, own.terrain, own.coefficients, bumps, position, rotation
+        )
 
     def _place(self, steps: int) -> None:
         """Move each robot into its world when it may reach something there, else out."""
@@ -367,7 +377,8 @@ class BatchPhysics:
             self._read.clear()
             pmb.get_space_bodies(self._shared, _READ, self._read)
             self._snap[self._free] = np.frombuffer(
-                self._read.float_buf(), dtype=np.float64).reshape(-1, 6)
+                self._read.float_buf(), dtype=np.float64
+            ).reshape(-1, 6)
         for i, world in enumerate(self._worlds):
             if world.inside:
                 body = world.body
@@ -392,9 +403,11 @@ class _Obstacles:
         self.height = np.array([lv.arena.height_m for lv in levels])
         self.reach = np.array([w.reach_m for w in worlds])
         self.movable = np.array([bool(w.moving_rocks) for w in worlds])
-        circles = [[(s.x_m, s.y_m, s.radius_m) for s in w.bumps]
-                   + [(s.x_m, s.y_m, s.radius_m) for s in w.rock_specs if s.mass_kg == 0.0]
-                   for w in worlds]
+        circles = [
+            [(s.x_m, s.y_m, s.radius_m) for s in w.bumps]
+            + [(s.x_m, s.y_m, s.radius_m) for s in w.rock_specs if s.mass_kg == 0.0]
+            for w in worlds
+        ]
         m = max((len(c) for c in circles), default=0)
         self.circles = np.full((n, m, 3), [np.inf, np.inf, 0.0])
         for i, c in enumerate(circles):
@@ -404,8 +417,12 @@ class _Obstacles:
     def clear(self, x: FloatArray, y: FloatArray, travel: FloatArray) -> NDArray[np.bool_]:
         """Per robot: whether it stays clear of its arena's walls and stones (``World.clear``)."""
         reach = self.reach + travel + CLEARANCE_M
-        near = self.walls & ((x - reach < 0.0) | (y - reach < 0.0)
-                             | (x + reach > self.width) | (y + reach > self.height))
+        near = self.walls & (
+            (x - reach < 0.0)
+            | (y - reach < 0.0)
+            | (x + reach > self.width)
+            | (y + reach > self.height)
+        )
         if self.circles.shape[1]:
             c = self.circles
             gap = np.hypot(x[:, None] - c[:, :, 0], y[:, None] - c[:, :, 1])

@@ -84,8 +84,9 @@ class World:
 
         for kind in (COLLISION_WALL, COLLISION_ROCK):
             space.on_collision(COLLISION_ROBOT, kind, begin=touch_begin, separate=touch_separate)
-        space.on_collision(COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin,
-                           separate=bump_separate)
+        space.on_collision(
+            COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin, separate=bump_separate
+        )
         self.space, self.body, self.shape = space, body, shape
         self.rock_bodies = rock_bodies
         self.moving_rocks = [b for b in rock_bodies if b is not None]
@@ -114,8 +115,10 @@ class World:
         reach = self.reach_m + travel_m + CLEARANCE_M
         arena = self.level.arena
         if arena.walls and (
-            x - reach < 0.0 or y - reach < 0.0
-            or x + reach > arena.width_m or y + reach > arena.height_m
+            x - reach < 0.0
+            or y - reach < 0.0
+            or x + reach > arena.width_m
+            or y + reach > arena.height_m
         ):
             return False
         for bump in self.bumps:

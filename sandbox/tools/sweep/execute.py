@@ -45,9 +45,11 @@ def _start_row(job: SweepJob) -> dict[str, Any]:
 def _level_columns(row: dict[str, Any], level: Level, overrides: Sequence[str]) -> None:
     row["overrides"] = " ".join(overrides)
     row.update(
-        start_x_m=level.start.x_m, start_y_m=level.start.y_m,
+        start_x_m=level.start.x_m,
+        start_y_m=level.start.y_m,
         start_theta_deg=level.start.theta_deg,
-        mu_long=level.robot.mu_long, mu_lat=level.robot.mu_lat,
+        mu_long=level.robot.mu_long,
+        mu_lat=level.robot.mu_lat,
     )
 
 
@@ -73,9 +75,15 @@ def run_job(job: SweepJob) -> dict[str, Any]:
         level, overrides = job_level(job)
         _level_columns(row, level, overrides)
         result = run_level(
-            level, controller=job_controller(job), params=job_params(job),
-            backend=job.backend, seed=job.seed, duration_s=job.duration_s, plots=False,
-            level_file=job.level_file, out_dir=Path(job.log_dir) if job.log_dir else None,
+            level,
+            controller=job_controller(job),
+            params=job_params(job),
+            backend=job.backend,
+            seed=job.seed,
+            duration_s=job.duration_s,
+            plots=False,
+            level_file=job.level_file,
+            out_dir=Path(job.log_dir) if job.log_dir else None,
         )
     except SandboxError as exc:
         row.update(passed=False, error=str(exc))
@@ -109,9 +117,12 @@ def run_batch_jobs(jobs: Sequence[SweepJob]) -> list[dict[str, Any]]:
     first = ready[0][0]
     try:
         results = run_batch(
-            [level for _, level, _ in ready], job_controller(first),
-            params=job_params(first), seeds=[job.seed for job, _, _ in ready],
-            duration_s=first.duration_s, level_file=first.level_file,
+            [level for _, level, _ in ready],
+            job_controller(first),
+            params=job_params(first),
+            seeds=[job.seed for job, _, _ in ready],
+            duration_s=first.duration_s,
+            level_file=first.level_file,
         )
     except SandboxError as exc:
         for _, _, row in ready:
@@ -204,14 +215,20 @@ def _execute(jobs: Sequence[SweepJob], config: SweepConfig) -> tuple[Rows, Calla
     return pool.rows(), pool.stop
 
 
-def execute_jobs(jobs: Sequence[SweepJob], *, workers: int = 1, executor: str = "local",
-                 ray_address: str | None = None) -> tuple[Rows, Callable[[], None]]:
+def execute_jobs(
+    jobs: Sequence[SweepJob],
+    *,
+    workers: int = 1,
+    executor: str = "local",
+    ray_address: str | None = None,
+) -> tuple[Rows, Callable[[], None]]:
     """Run jobs of any levels and controllers as a sweep runs its own (the leaderboard's).
 
     Returns the rows in completion order and a stopper.
     """
-    config = SweepConfig(level_file="", controller="", workers=workers, executor=executor,
-                         ray_address=ray_address)
+    config = SweepConfig(
+        level_file="", controller="", workers=workers, executor=executor, ray_address=ray_address
+    )
     return _execute(jobs, config)
 
 
@@ -228,8 +245,11 @@ def start_method() -> str:
     import multiprocessing
     import threading
 
-    if (sys.platform == "linux" and threading.active_count() == 1
-            and "fork" in multiprocessing.get_all_start_methods()):
+    if (
+        sys.platform == "linux"
+        and threading.active_count() == 1
+        and "fork" in multiprocessing.get_all_start_methods()
+    ):
         return "fork"
     return "spawn"
 
@@ -241,8 +261,13 @@ class _WorkerPool:
     tasks and terminates the workers (which ignore SIGINT).
     """
 
-    def __init__(self, tasks: Sequence[tuple[SweepJob, ...]], batch: bool, workers: int,
-                 method: str | None = None) -> None:
+    def __init__(
+        self,
+        tasks: Sequence[tuple[SweepJob, ...]],
+        batch: bool,
+        workers: int,
+        method: str | None = None,
+    ) -> None:
         import multiprocessing
         from concurrent.futures import Future, ProcessPoolExecutor
 
@@ -250,8 +275,7 @@ class _WorkerPool:
         workers = min(workers, len(tasks))
         self.batch = batch
         self.queue = iter(tasks)
-        self.pool = ProcessPoolExecutor(workers, mp_context=context,
-                                        initializer=_ignore_sigint)
+        self.pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_sigint)
         self.pending: set[Future[list[dict[str, Any]]]] = set()
         self.finished = False
         self.stopped = False
@@ -292,16 +316,14 @@ class _WorkerPool:
         self.pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _execute_ray(tasks: Sequence[tuple[SweepJob, ...]], batch: bool,
-                 config: SweepConfig) -> Rows:
+def _execute_ray(tasks: Sequence[tuple[SweepJob, ...]], batch: bool, config: SweepConfig) -> Rows:
     from sandbox.tools.sweep.cluster import connect_ray
 
     ray, started = connect_ray(config.ray_address, config.ray_timeout_s)
     return _ray_rows(ray, started, tasks, batch)
 
 
-def _ray_rows(ray: Any, started: bool, tasks: Sequence[tuple[SweepJob, ...]],
-              batch: bool) -> Rows:
+def _ray_rows(ray: Any, started: bool, tasks: Sequence[tuple[SweepJob, ...]], batch: bool) -> Rows:
     remote = ray.remote(num_cpus=1)(run_task)
     pending = [remote.remote(task, batch) for task in tasks]
     try:

@@ -38,7 +38,12 @@ METRIC_COLUMNS = (
 """Summary figures copied into each row (``sandbox.sim.runner.make_summary``)."""
 
 RUN_COLUMNS = (
-    "start_x_m", "start_y_m", "start_theta_deg", "mu_long", "mu_lat", "x_icr_v_m",
+    "start_x_m",
+    "start_y_m",
+    "start_theta_deg",
+    "mu_long",
+    "mu_lat",
+    "x_icr_v_m",
 )
 """Per-run inputs recorded in each row (after the grid and the randomisation)."""
 
@@ -70,8 +75,16 @@ class SweepResult:
 
 def columns(config: SweepConfig) -> list[str]:
     """The CSV columns, in order."""
-    return ["run", "seed", *config.grid, *RUN_COLUMNS, *METRIC_COLUMNS, "passed", "error",
-            "overrides"]
+    return [
+        "run",
+        "seed",
+        *config.grid,
+        *RUN_COLUMNS,
+        *METRIC_COLUMNS,
+        "passed",
+        "error",
+        "overrides",
+    ]
 
 
 def _cell(value: Any) -> Any:
@@ -134,16 +147,24 @@ def statistics(result: SweepResult) -> list[dict[str, Any]]:
             "passed": sum(bool(r.get("passed")) for r in rows),
             "errors": sum(bool(r.get("error")) for r in rows),
         }
-        for metric in ("max_position_error_after_settle_m", "rms_position_error_m",
-                       "rms_heading_error_rad", "settle_time_s"):
+        for metric in (
+            "max_position_error_after_settle_m",
+            "rms_position_error_m",
+            "rms_heading_error_rad",
+            "settle_time_s",
+        ):
             values = np.array([r[metric] for r in rows if r.get(metric) is not None], float)
-            entry[metric] = None if values.size == 0 else {
-                "mean": float(values.mean()),
-                "median": float(np.median(values)),
-                "p95": float(np.percentile(values, 95)),
-                "max": float(values.max()),
-                "n": int(values.size),
-            }
+            entry[metric] = (
+                None
+                if values.size == 0
+                else {
+                    "mean": float(values.mean()),
+                    "median": float(np.median(values)),
+                    "p95": float(np.percentile(values, 95)),
+                    "max": float(values.max()),
+                    "n": int(values.size),
+                }
+            )
         stats.append(entry)
     return stats
 
@@ -188,8 +209,9 @@ def write_outputs(result: SweepResult, base: Level, out: Path) -> list[Path]:
     return files
 
 
-def write_parquet(rows: Sequence[Mapping[str, Any]], names: Sequence[str],
-                  path: Path) -> Path | None:
+def write_parquet(
+    rows: Sequence[Mapping[str, Any]], names: Sequence[str], path: Path
+) -> Path | None:
     """Write the rows as Parquet if pyarrow is importable; None if it is not."""
     try:
         import pyarrow as pa  # type: ignore[import-untyped, unused-ignore]
@@ -228,21 +250,36 @@ def plot_distributions(result: SweepResult, path: Path) -> Path:
     fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 4.4), dpi=110)
     rng = np.random.default_rng(0)  # jitter of the dots only
     for ax, (metric, label, scale) in zip(axes, panels, strict=True):
-        data = [np.array([r[metric] * scale for r in rows if r.get(metric) is not None])
-                for rows in groups.values()]
+        data = [
+            np.array([r[metric] * scale for r in rows if r.get(metric) is not None])
+            for rows in groups.values()
+        ]
         positions = np.arange(1, len(data) + 1)
         non_empty = [d if d.size else np.array([np.nan]) for d in data]
         ax.boxplot(non_empty, positions=positions, widths=0.5, showfliers=False)
         for x, values in zip(positions, data, strict=True):
-            ax.plot(x + rng.uniform(-0.15, 0.15, values.size), values, ".", alpha=0.5,
-                    ms=4, color="tab:blue")
-        ax.set_xticks(positions, list(groups), rotation=30 if len(groups) > 1 else 0,
-                      ha="right" if len(groups) > 1 else "center", fontsize=7)
+            ax.plot(
+                x + rng.uniform(-0.15, 0.15, values.size),
+                values,
+                ".",
+                alpha=0.5,
+                ms=4,
+                color="tab:blue",
+            )
+        ax.set_xticks(
+            positions,
+            list(groups),
+            rotation=30 if len(groups) > 1 else 0,
+            ha="right" if len(groups) > 1 else "center",
+            fontsize=7,
+        )
         ax.set_ylabel(label)
         ax.grid(alpha=0.3, axis="y")
     level = Path(result.config.level_file).stem
-    fig.suptitle(f"{level}, {result.config.controller}, {result.config.backend}: "
-                 f"{len(result.rows)} runs", fontsize=10)
+    fig.suptitle(
+        f"{level}, {result.config.controller}, {result.config.backend}: {len(result.rows)} runs",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

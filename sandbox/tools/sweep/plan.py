@@ -201,7 +201,6 @@ class SweepConfig:
     start_method: str | None = None
 
 
-
 def plan_jobs(config: SweepConfig) -> tuple[Level, list[SweepJob]]:
     """Check the configuration and list the jobs (before anything runs).
 
@@ -255,17 +254,39 @@ def plan_jobs(config: SweepConfig) -> tuple[Level, list[SweepJob]]:
     jobs: list[SweepJob] = []
     log_root = config.out_dir / "runs" if (config.logs and config.out_dir) else None
     for point in points:
-        probe = SweepJob(0, raw, str(path), config.controller, spec, dict(config.params),
-                         point, first, {}, config.backend, config.duration_s)
+        probe = SweepJob(
+            0,
+            raw,
+            str(path),
+            config.controller,
+            spec,
+            dict(config.params),
+            point,
+            first,
+            {},
+            config.backend,
+            config.duration_s,
+        )
         level, _ = job_level(probe)  # raises LevelError on a bad grid value
         make_controller(spec, controller_parameters(level, config.controller, job_params(probe)))
         for seed in seeds:
             index = len(jobs)
-            jobs.append(SweepJob(
-                index, raw, str(path), config.controller, spec, dict(config.params), point, seed,
-                dict(config.randomize), config.backend, config.duration_s,
-                str(log_root / f"{index:05d}") if log_root else None,
-            ))
+            jobs.append(
+                SweepJob(
+                    index,
+                    raw,
+                    str(path),
+                    config.controller,
+                    spec,
+                    dict(config.params),
+                    point,
+                    seed,
+                    dict(config.randomize),
+                    config.backend,
+                    config.duration_s,
+                    str(log_root / f"{index:05d}") if log_root else None,
+                )
+            )
     return base, jobs
 
 
@@ -276,6 +297,5 @@ def make_tasks(jobs: Sequence[SweepJob], batch: int) -> list[tuple[SweepJob, ...
     tasks: list[tuple[SweepJob, ...]] = []
     for _, group in itertools.groupby(jobs, key=lambda j: json.dumps(j.grid, sort_keys=True)):
         members = list(group)
-        tasks += [tuple(members[i:i + batch]) for i in range(0, len(members), batch)]
+        tasks += [tuple(members[i : i + batch]) for i in range(0, len(members), batch)]
     return tasks
-

@@ -113,8 +113,10 @@ def randomize_overrides(level: Level, seed: int, options: Mapping[str, float]) -
             out.append(f"start.theta_deg={level.start.theta_deg + d!r}")
         elif name == "mu_scale":
             factor = float(rng.uniform(1.0 - amount, 1.0 + amount))
-            out += [f"robot.mu_long={level.robot.mu_long * factor!r}",
-                    f"robot.mu_lat={level.robot.mu_lat * factor!r}"]
+            out += [
+                f"robot.mu_long={level.robot.mu_long * factor!r}",
+                f"robot.mu_lat={level.robot.mu_lat * factor!r}",
+            ]
         elif name == "stone_jitter_m":
             for i, stone in enumerate(level.stones):
                 dx, dy = rng.normal(0.0, amount, 2) if amount > 0 else (0.0, 0.0)

@@ -59,9 +59,10 @@ def load_level(path: str | Path, overrides: Sequence[str] = ()) -> Level:
         and not calibration_file.is_file()
     ):
         raise LevelError(
-            str(path), "sensor.camera.calibration",
+            str(path),
+            "sensor.camera.calibration",
             f"no calibration file {str(calibration_file)!r} "
-            "(make one with `skidsteer calibrate`, or use \"auto\" or \"none\")",
+            '(make one with `skidsteer calibrate`, or use "auto" or "none")',
         )
     return level
 

@@ -260,9 +260,7 @@ class Kinematic(_Model):
         description="x_ICRv [m]; unset: drawn uniformly in [-d/2, d/2] from the seed (eq. 17).",
     )
     y_icr_left_m: float | None = Field(None, gt=0, description="y_ICRl [m]; unset: d/2 (eq. 17).")
-    y_icr_right_m: float | None = Field(
-        None, lt=0, description="y_ICRr [m]; unset: -d/2 (eq. 17)."
-    )
+    y_icr_right_m: float | None = Field(None, lt=0, description="y_ICRr [m]; unset: -d/2 (eq. 17).")
 
 
 class Level(_Model):

@@ -33,7 +33,6 @@ Kinds:
   spline holds at its last waypoint once it has been driven; a closed one loops forever.
 """
 
-
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping

@@ -1,6 +1,5 @@
 """The trajectory protocol, the sample builders every kind shares, and numerical constants."""
 
-
 from __future__ import annotations
 
 import math
@@ -15,7 +14,6 @@ from sandbox.world.types import ReferenceSample
 FloatArray = NDArray[np.float64]
 
 
-
 _TWO_PI = 2.0 * math.pi
 _FIGURE_EIGHT_QUADRATURE_POINTS = 4096  # periodic trapezoid rule: spectrally accurate
 _SPLINE_SUBDIVISIONS = 32  # arc-length table nodes per spline segment
@@ -26,7 +24,6 @@ _MAX_TABLE_TURN_RAD = math.pi / 4  # [rad] largest heading change between table 
 _NEWTON_MAX_ITERATIONS = 8
 
 
-
 @runtime_checkable
 class Trajectory(Protocol):
     """A reference trajectory: anything that can be sampled at a time."""
@@ -34,7 +31,6 @@ class Trajectory(Protocol):
     def sample(self, t: float) -> ReferenceSample:
         """Return the reference at time ``t`` [s]; a pure function of ``t``."""
         ...
-
 
 
 # --------------------------------------------------------------------------- helpers
@@ -75,5 +71,3 @@ def require_finite(kind: str, **values: float | Sequence[float]) -> None:
     for name, value in values.items():
         if not np.all(np.isfinite(np.asarray(value, dtype=np.float64))):
             raise ValueError(f"{kind} trajectory: {name} must be finite (got {value!r})")
-
-

@@ -1,6 +1,5 @@
 """A circle driven at constant speed, either way round."""
 
-
 from __future__ import annotations
 
 import math
@@ -77,5 +76,3 @@ class CircleReference:
         return moving_sample(
             t, x, y, theta, -radius * w * sa, radius * w * ca, -radius * w2 * ca, -radius * w2 * sa
         )
-
-

@@ -1,6 +1,5 @@
 """A figure-eight (lemniscate of Gerono) with a given mean speed."""
 
-
 from __future__ import annotations
 
 import math
@@ -83,5 +82,3 @@ class FigureEightReference:
             return held_sample(t, x, y, theta)
         ddx, ddy = -half_w * omega**2 * s1, -4.0 * half_h * omega**2 * s2
         return moving_sample(t, x, y, theta, dx, dy, ddx, ddy)
-
-

@@ -1,6 +1,5 @@
 """A straight line driven at constant speed."""
 
-
 from __future__ import annotations
 
 import math
@@ -61,5 +60,3 @@ class LineReference:
             0.0,
             0.0,
         )
-
-

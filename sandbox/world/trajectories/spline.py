@@ -1,6 +1,5 @@
 """A C2 cubic spline through waypoints, driven at constant speed along its arc length."""
 
-
 from __future__ import annotations
 
 import bisect
@@ -253,5 +252,3 @@ def _horner(coefficients: FloatArray, u: FloatArray) -> FloatArray:
     for c in np.moveaxis(coefficients, -1, 0):
         result = result * u + c
     return result
-
-
