@@ -263,6 +263,18 @@ class Simulation:
         if self.done:
             raise RuntimeError("the run is over; call reset()")
         wheels = command_to_wheels(command, self.level)
+        self.log_step(wheels, driver)
+        self.backend.advance(wheels, self.substeps)
+        self._k += 1
+        return self._observe()
+
+    def log_step(self, wheels: WheelSpeeds, driver: str = "controller") -> None:
+        """Append this control step's row to the log (``COLUMNS``), without advancing.
+
+        Args:
+            wheels: the wheel speeds commanded this step [rad/s].
+            driver: who issued the command.
+        """
         state, ref, reading = self._state, self._reference, self._reading
         pose = state.pose
         err = TrackingError.between(pose, ref.pose)
@@ -295,6 +307,3 @@ class Simulation:
             ),
             driver,
         )
-        self.backend.advance(wheels, self.substeps)
-        self._k += 1
-        return self._observe()

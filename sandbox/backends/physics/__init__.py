@@ -47,11 +47,13 @@ from sandbox.backends.physics.space import (
     add_bump_sensor,
     add_robot,
     add_rock,
+    add_stones,
     add_walls,
     new_space,
     non_robot_shape,
     robot_state,
     rock_poses,
+    track_touches,
 )
 
 __all__ = [
@@ -73,6 +75,7 @@ __all__ = [
     "add_bump_sensor",
     "add_robot",
     "add_rock",
+    "add_stones",
     "add_walls",
     "bump_height",
     "bump_slope",
@@ -92,4 +95,5 @@ __all__ = [
     "rolling_resistance",
     "step_sums",
     "track_pivots",
+    "track_touches",
 ]

@@ -51,17 +51,12 @@ from sandbox.backends.physics.motors import (
     voltage_mode,
 )
 from sandbox.backends.physics.space import (
-    COLLISION_BUMP,
-    COLLISION_ROBOT,
-    COLLISION_ROCK,
-    COLLISION_WALL,
-    add_bump_sensor,
     add_robot,
-    add_rock,
+    add_stones,
     add_walls,
     new_space,
-    non_robot_shape,
     rock_poses,
+    track_touches,
 )
 from sandbox.world.level import Bump, Level, Rock
 from sandbox.world.robot import RobotSpec
@@ -354,40 +349,8 @@ class PhysicsBackend:
         body, _shape = add_robot(space, self._spec, pose)
         add_walls(space, self._level.arena)
 
-        rock_bodies: list[pymunk.Body | None] = []
-        bump_index: dict[pymunk.Shape, int] = {}
-        for stone in self._level.stones:
-            if isinstance(stone, Rock):
-                rock_bodies.append(add_rock(space, stone)[0])
-            else:
-                bump_index[add_bump_sensor(space, stone)] = len(bump_index)  # into self._bumps
-
-        # Closures over this space's own lists: a discarded space that reports its last
-        # separations while being freed cannot touch the next space's bookkeeping.
-        touching: list[pymunk.Shape] = []
-        on_bumps: list[int] = []
-
-        def touch_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
-            touching.append(non_robot_shape(arbiter))
-
-        def touch_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
-            shape = non_robot_shape(arbiter)
-            if shape in touching:
-                touching.remove(shape)
-
-        def bump_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
-            on_bumps.append(bump_index[non_robot_shape(arbiter)])
-
-        def bump_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
-            index = bump_index.get(non_robot_shape(arbiter))
-            if index in on_bumps:
-                on_bumps.remove(index)
-
-        for kind in (COLLISION_WALL, COLLISION_ROCK):
-            space.on_collision(COLLISION_ROBOT, kind, begin=touch_begin, separate=touch_separate)
-        space.on_collision(
-            COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin, separate=bump_separate
-        )
+        rock_bodies, bump_index = add_stones(space, self._level.stones)  # bumps: self._bumps
+        touching, on_bumps = track_touches(space, bump_index)
 
         self._space, self._body = space, body
         self._rock_bodies = rock_bodies

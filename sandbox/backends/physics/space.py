@@ -159,6 +159,61 @@ def non_robot_shape(arbiter: pymunk.Arbiter) -> pymunk.Shape:
     return second if first.collision_type == COLLISION_ROBOT else first
 
 
+def add_stones(
+    space: pymunk.Space, stones: Sequence[Bump | Rock]
+) -> tuple[list[pymunk.Body | None], dict[pymunk.Shape, int]]:
+    """Add a level's rocks and bump sensors.
+
+    Returns:
+        The rocks' bodies in order (None for a fixed rock) and each bump sensor's index
+        among the level's bumps.
+    """
+    rock_bodies: list[pymunk.Body | None] = []
+    bump_index: dict[pymunk.Shape, int] = {}
+    for stone in stones:
+        if isinstance(stone, Rock):
+            rock_bodies.append(add_rock(space, stone)[0])
+        else:
+            bump_index[add_bump_sensor(space, stone)] = len(bump_index)
+    return rock_bodies, bump_index
+
+
+def track_touches(
+    space: pymunk.Space, bump_index: dict[pymunk.Shape, int]
+) -> tuple[list[pymunk.Shape], list[int]]:
+    """Keep, as the space steps, what the robot touches and which bumps it is over.
+
+    Returns:
+        Two lists the space's collision callbacks keep current: the wall and rock shapes
+        touching the robot, and the indices of the bumps under it. They are closures over
+        this space's own lists, so a discarded space that reports its last separations
+        while being freed cannot touch the next space's bookkeeping.
+    """
+    touching: list[pymunk.Shape] = []
+    on_bumps: list[int] = []
+
+    def touch_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+        touching.append(non_robot_shape(arbiter))
+
+    def touch_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+        shape = non_robot_shape(arbiter)
+        if shape in touching:
+            touching.remove(shape)
+
+    def bump_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+        on_bumps.append(bump_index[non_robot_shape(arbiter)])
+
+    def bump_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
+        index = bump_index.get(non_robot_shape(arbiter))
+        if index in on_bumps:
+            on_bumps.remove(index)
+
+    for kind in (COLLISION_WALL, COLLISION_ROCK):
+        space.on_collision(COLLISION_ROBOT, kind, begin=touch_begin, separate=touch_separate)
+    space.on_collision(COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin, separate=bump_separate)
+    return touching, on_bumps
+
+
 def robot_state(body: pymunk.Body, spec: RobotSpec, t: float, wheels: WheelSpeeds) -> RobotState:
     """The robot's true state from its body; the twist is that of the geometric centre.
 

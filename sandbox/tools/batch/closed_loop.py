@@ -145,38 +145,4 @@ def _observe(sim: Any) -> None:
 
 def _log_step(sim: Any, wheels: WheelSpeeds) -> None:
     """Log one control step of a batch member as ``Simulation.step`` does, without advancing."""
-    from sandbox.sim.log import reading_columns
-    from sandbox.world.types import TrackingError, wrap_angle
-
-    state, ref, reading = sim._state, sim._reference, sim._reading
-    pose = state.pose
-    err = TrackingError.between(pose, ref.pose)
-    sim.log.append(
-        (
-            sim.time,
-            pose.x,
-            pose.y,
-            pose.theta,
-            reading.pose.x,
-            reading.pose.y,
-            reading.pose.theta,
-            float(reading.fresh),
-            float(reading.detected),
-            ref.x,
-            ref.y,
-            ref.theta,
-            err.e1,
-            err.e2,
-            wrap_angle(err.e3),
-            wheels.left,
-            wheels.right,
-            state.wheels.left,
-            state.wheels.right,
-            state.twist.u,
-            state.twist.v,
-            state.twist.r,
-            float(sim.backend.contacts),
-            *reading_columns(reading),
-        ),
-        "controller",
-    )
+    sim.log_step(wheels, "controller")

@@ -15,20 +15,13 @@ from __future__ import annotations
 
 import math
 
-import pymunk
-
 from sandbox.backends.physics import (
-    COLLISION_BUMP,
-    COLLISION_ROBOT,
-    COLLISION_ROCK,
-    COLLISION_WALL,
-    add_bump_sensor,
     add_robot,
-    add_rock,
+    add_stones,
     add_walls,
     new_space,
-    non_robot_shape,
     rock_poses,
+    track_touches,
 )
 from sandbox.world.level import Bump, Level, Rock
 from sandbox.world.types import Pose
@@ -55,38 +48,8 @@ class World:
         space = new_space()
         body, shape = add_robot(space, spec, pose)
         add_walls(space, level.arena)
-        rock_bodies: list[pymunk.Body | None] = []
-        bump_index: dict[pymunk.Shape, int] = {}
-        for stone in level.stones:
-            if isinstance(stone, Rock):
-                rock_bodies.append(add_rock(space, stone)[0])
-            else:
-                bump_index[add_bump_sensor(space, stone)] = len(bump_index)
-
-        touching: list[pymunk.Shape] = []
-        on_bumps: list[int] = []
-
-        def touch_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
-            touching.append(non_robot_shape(arbiter))
-
-        def touch_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
-            other = non_robot_shape(arbiter)
-            if other in touching:
-                touching.remove(other)
-
-        def bump_begin(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
-            on_bumps.append(bump_index[non_robot_shape(arbiter)])
-
-        def bump_separate(arbiter: pymunk.Arbiter, _space: pymunk.Space, _data: object) -> None:
-            index = bump_index.get(non_robot_shape(arbiter))
-            if index in on_bumps:
-                on_bumps.remove(index)
-
-        for kind in (COLLISION_WALL, COLLISION_ROCK):
-            space.on_collision(COLLISION_ROBOT, kind, begin=touch_begin, separate=touch_separate)
-        space.on_collision(
-            COLLISION_ROBOT, COLLISION_BUMP, begin=bump_begin, separate=bump_separate
-        )
+        rock_bodies, bump_index = add_stones(space, level.stones)
+        touching, on_bumps = track_touches(space, bump_index)
         self.space, self.body, self.shape = space, body, shape
         self.rock_bodies = rock_bodies
         self.moving_rocks = [b for b in rock_bodies if b is not None]
