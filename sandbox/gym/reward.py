@@ -89,7 +89,7 @@ def step_reward(e1: Num, e2: Num, cos_e3: Num, effort: Num, weights: RewardWeigh
         e1: along-track error of the true pose [m].
         e2: cross-track error [m].
         cos_e3: cosine of the heading error [-].
-        effort: squared norm of the normalised wheel commands, in [0, 2] [-].
+        effort: squared norm of the normalised wheel commands, dimensionless, in [0, 2].
         weights: the reward's shape.
 
     Returns:

@@ -271,5 +271,5 @@ def camera_for_observation(level: Level, image_size_px: tuple[int, int]) -> Any:
 
 
 def wrap(angle: float) -> float:
-    """An angle wrapped to [-pi, pi] [rad]."""
+    """An angle [rad] wrapped to [-pi, pi]."""
     return math.remainder(angle, 2.0 * math.pi)
