@@ -1,6 +1,6 @@
 """A top-down picture of a level and the robot, drawn with OpenCV into a numpy array.
 
-No pygame here (STYLE section 1): the ``human`` render mode of the environment shows
+No pygame here: the ``human`` render mode of the environment shows
 these frames in a window it opens itself. World frame: x right, y up, origin at the
 arena's lower-left corner; image rows run downwards, so y is flipped.
 """
