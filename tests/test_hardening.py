@@ -47,7 +47,7 @@ BAD = [
     ),
     (["run", LINE, "--set", "stones=[{kind='rock', x_m=0.45, y_m=0.5}]"], "start"),
     (["run", LINE, "--set", "start.x_m=0.01"], "start"),
-    (["run", LINE, "--set", "controller.name='/tmp/evil.py:Evil'"], "controller.name"),
+    (["run", LINE, "--set", "controller.name='/some/dir/evil.py:Evil'"], "controller.name"),
     (["run", LINE, "--set", "controller.name='os:system'"], "controller.name"),
 ]
 
