@@ -40,8 +40,7 @@ from sandbox.backends.physics import (
     robot_state,
 )
 from sandbox.tools.batch.friction import Constants, Drives, batch_step
-from sandbox.tools.batch.world import CLEARANCE_M, World
-from sandbox.world.errors import LevelError
+from sandbox.tools.batch.world import CLEARANCE_M, Obstacles, World, check_compatible
 from sandbox.world.level import Level
 from sandbox.world.terrain import TerrainMap
 from sandbox.world.types import Pose, WheelSpeeds
@@ -58,26 +57,6 @@ _WRITE = pmb.BodyFields.FORCE | pmb.BodyFields.TORQUE
 
 VECTOR_MIN_ROBOTS = 8
 """Smallest batch stepped with numpy; smaller ones step one ``PhysicsBackend`` per robot."""
-
-
-def check_compatible(levels: Sequence[Level], first: Level | None = None) -> None:
-    """Reject levels that cannot share a batch (physics rate, contacts per track)."""
-    first = first or levels[0]
-    for i, level in enumerate(levels):
-        for what, a, b in (
-            ("timing.physics_hz", level.timing.physics_hz, first.timing.physics_hz),
-            (
-                "robot.contacts_per_track",
-                level.robot.contacts_per_track,
-                first.robot.contacts_per_track,
-            ),
-        ):
-            if a != b:
-                raise LevelError(
-                    f"<batch level {i}>",
-                    what,
-                    f"every level of a batch must have the same {what} ({b!r}), got {a!r}",
-                )
 
 
 class BatchPhysics:
@@ -163,7 +142,7 @@ class BatchPhysics:
         self._shared = new_space()
         self._free = []
         self._worlds = [World(level, pose) for level, pose in zip(self.levels, poses, strict=True)]
-        self._obstacles = _Obstacles(self._worlds)
+        self._obstacles = Obstacles(self._worlds)
         self._wl[:] = 0.0
         self._wr[:] = 0.0
         self._drives = Drives(self.n)
@@ -197,7 +176,7 @@ class BatchPhysics:
             self._read_order()
         self._worlds[i] = World(level, start)
         if level is not old.level:
-            self._obstacles = _Obstacles(self._worlds)
+            self._obstacles = Obstacles(self._worlds)
         self._wl[i] = self._wr[i] = 0.0
         self._drives.zero(i)
         self._robot_steps[i] = 0
@@ -385,49 +364,6 @@ class BatchPhysics:
                 px, py = body.position
                 vwx, vwy = body.velocity
                 self._snap[i] = (body.angle, px, py, vwx, vwy, body.angular_velocity)
-
-
-class _Obstacles:
-    """What every robot's world holds, as arrays over robots, for the placement test.
-
-    The walls of each arena and the circles of its bumps and immovable rocks (padded to the
-    same count with circles that reach nowhere); worlds with movable rocks are flagged and
-    tested one by one (``World.clear``).
-    """
-
-    def __init__(self, worlds: Sequence[World]) -> None:
-        n = len(worlds)
-        levels = [w.level for w in worlds]
-        self.walls = np.array([lv.arena.walls for lv in levels])
-        self.width = np.array([lv.arena.width_m for lv in levels])
-        self.height = np.array([lv.arena.height_m for lv in levels])
-        self.reach = np.array([w.reach_m for w in worlds])
-        self.movable = np.array([bool(w.moving_rocks) for w in worlds])
-        circles = [
-            [(s.x_m, s.y_m, s.radius_m) for s in w.bumps]
-            + [(s.x_m, s.y_m, s.radius_m) for s in w.rock_specs if s.mass_kg == 0.0]
-            for w in worlds
-        ]
-        m = max((len(c) for c in circles), default=0)
-        self.circles = np.full((n, m, 3), [np.inf, np.inf, 0.0])
-        for i, c in enumerate(circles):
-            if c:
-                self.circles[i, : len(c)] = c
-
-    def clear(self, x: FloatArray, y: FloatArray, travel: FloatArray) -> NDArray[np.bool_]:
-        """Per robot: whether it stays clear of its arena's walls and stones (``World.clear``)."""
-        reach = self.reach + travel + CLEARANCE_M
-        near = self.walls & (
-            (x - reach < 0.0)
-            | (y - reach < 0.0)
-            | (x + reach > self.width)
-            | (y + reach > self.height)
-        )
-        if self.circles.shape[1]:
-            c = self.circles
-            gap = np.hypot(x[:, None] - c[:, :, 0], y[:, None] - c[:, :, 1])
-            near |= (gap < reach[:, None] + c[:, :, 2]).any(axis=1)
-        return ~near
 
 
 class _OwnContacts:

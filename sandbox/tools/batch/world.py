@@ -14,6 +14,10 @@ integrated the same, bit for bit, in any space.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
 
 from sandbox.backends.physics import (
     add_robot,
@@ -23,8 +27,11 @@ from sandbox.backends.physics import (
     rock_poses,
     track_touches,
 )
+from sandbox.world.errors import LevelError
 from sandbox.world.level import Bump, Level, Rock
 from sandbox.world.types import Pose
+
+FloatArray = NDArray[np.float64]
 
 CLEARANCE_M = 0.03
 """Gap kept between a robot outside its world and anything in that world, on top of the
@@ -101,3 +108,66 @@ class World:
         """Put the robot's body (already out of the shared space) and shape back in the world."""
         self.space.add(self.body, self.shape)
         self.inside = True
+
+
+class Obstacles:
+    """What every robot's world holds, as arrays over robots, for the placement test.
+
+    The walls of each arena and the circles of its bumps and immovable rocks (padded to the
+    same count with circles that reach nowhere); worlds with movable rocks are flagged and
+    tested one by one (``World.clear``).
+    """
+
+    def __init__(self, worlds: Sequence[World]) -> None:
+        n = len(worlds)
+        levels = [w.level for w in worlds]
+        self.walls = np.array([lv.arena.walls for lv in levels])
+        self.width = np.array([lv.arena.width_m for lv in levels])
+        self.height = np.array([lv.arena.height_m for lv in levels])
+        self.reach = np.array([w.reach_m for w in worlds])
+        self.movable = np.array([bool(w.moving_rocks) for w in worlds])
+        circles = [
+            [(s.x_m, s.y_m, s.radius_m) for s in w.bumps]
+            + [(s.x_m, s.y_m, s.radius_m) for s in w.rock_specs if s.mass_kg == 0.0]
+            for w in worlds
+        ]
+        m = max((len(c) for c in circles), default=0)
+        self.circles = np.full((n, m, 3), [np.inf, np.inf, 0.0])
+        for i, c in enumerate(circles):
+            if c:
+                self.circles[i, : len(c)] = c
+
+    def clear(self, x: FloatArray, y: FloatArray, travel: FloatArray) -> NDArray[np.bool_]:
+        """Per robot: whether it stays clear of its arena's walls and stones (``World.clear``)."""
+        reach = self.reach + travel + CLEARANCE_M
+        near = self.walls & (
+            (x - reach < 0.0)
+            | (y - reach < 0.0)
+            | (x + reach > self.width)
+            | (y + reach > self.height)
+        )
+        if self.circles.shape[1]:
+            c = self.circles
+            gap = np.hypot(x[:, None] - c[:, :, 0], y[:, None] - c[:, :, 1])
+            near |= (gap < reach[:, None] + c[:, :, 2]).any(axis=1)
+        return ~near
+
+
+def check_compatible(levels: Sequence[Level], first: Level | None = None) -> None:
+    """Reject levels that cannot share a batch (physics rate, contacts per track)."""
+    first = first or levels[0]
+    for i, level in enumerate(levels):
+        for what, a, b in (
+            ("timing.physics_hz", level.timing.physics_hz, first.timing.physics_hz),
+            (
+                "robot.contacts_per_track",
+                level.robot.contacts_per_track,
+                first.robot.contacts_per_track,
+            ),
+        ):
+            if a != b:
+                raise LevelError(
+                    f"<batch level {i}>",
+                    what,
+                    f"every level of a batch must have the same {what} ({b!r}), got {a!r}",
+                )
