@@ -169,7 +169,5 @@ def test_a_figure_lost_is_worse_and_an_unrecorded_one_is_not_compared() -> None:
 
 
 def test_save_has_help(capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as stop:
-        main(["baseline", "save", "--help"])
-    assert stop.value.code == 0
+    assert main(["baseline", "save", "--help"]) == 0  # main() returns argparse's exit code
     assert "usage: skidsteer baseline save" in capsys.readouterr().out
