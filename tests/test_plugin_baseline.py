@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+import sandbox.sim.runner  # noqa: F401  (the stack loaded before pytester's in-process runs)
 from sandbox.cli.main import main
 from sandbox.testing.baseline import (
     BaselineError,
