@@ -1,8 +1,10 @@
-"""Build hook: ship the top-level ``levels/`` inside the package as ``sandbox/levels``.
+"""Build hooks: the shipped levels, and the compiled physics step.
 
 ``levels/`` stays the single source of truth in the repository; the wheel (and any
 non-editable install) carries a copy of its ``*.toml`` files as package data, where
-``sandbox.world.shipped`` finds them. Everything else is configured in pyproject.toml.
+``sandbox.world.shipped`` finds them. The physics backend's step is compiled from C by
+cffi (``sandbox/backends/physics/_kernel_build.py``). Everything else is configured in
+pyproject.toml.
 """
 
 from pathlib import Path
@@ -24,4 +26,7 @@ class BuildWithLevels(build_py):
             self.copy_file(str(level), str(target / level.name))
 
 
-setup(cmdclass={"build_py": BuildWithLevels})
+setup(
+    cmdclass={"build_py": BuildWithLevels},
+    cffi_modules=["sandbox/backends/physics/_kernel_build.py:ffibuilder"],
+)

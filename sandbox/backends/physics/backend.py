@@ -6,6 +6,10 @@ speeds (``friction.step_sums``), each track's motor and speed loop adds its belt
 one torque (``friction.implicit_wrench`` on ``motors.couple``'s sums), and pymunk
 integrates them together with the walls and rocks (``docs/physics.md``).
 
+The step runs compiled (``kernel``: the same operations in C, the same bits) when the
+package was installed; :meth:`PhysicsBackend._advance_python` is the same step written
+with the Python functions, run when the compiled module is missing or not wanted.
+
 Nothing sets the robot's velocity: the sway, the ICR positions and the effective gauge
 emerge from the contact forces.
 """
@@ -39,6 +43,7 @@ from sandbox.backends.physics.friction import (
     relinearisation_gap,
     step_sums,
 )
+from sandbox.backends.physics.kernel import COMPILED, StepKernel
 from sandbox.backends.physics.motors import (
     TrackDrive,
     belt_row,
@@ -58,6 +63,7 @@ from sandbox.backends.physics.space import (
     rock_poses,
     track_touches,
 )
+from sandbox.world.errors import SandboxError
 from sandbox.world.level import Bump, Level, Rock
 from sandbox.world.robot import RobotSpec
 from sandbox.world.terrain import TerrainMap
@@ -103,10 +109,14 @@ class PhysicsBackend:
     Args:
         level: the level (robot, arena, stones, timing, start pose).
         rng: the backend's random stream (unused: the model is deterministic).
+        compiled: run the compiled step (True; an error if it was not built), the Python
+            step (False), or the compiled one when it is there (None). Same bits.
 
     """
 
-    def __init__(self, level: Level, rng: np.random.Generator) -> None:
+    def __init__(
+        self, level: Level, rng: np.random.Generator, *, compiled: bool | None = None
+    ) -> None:
         self._level = level
         self._rng = rng
         spec = level.robot
@@ -123,6 +133,21 @@ class PhysicsBackend:
         self._bumps = [s for s in level.stones if isinstance(s, Bump)]
         self._rock_specs = [s for s in level.stones if isinstance(s, Rock)]
         self._last_wrench = (0.0, 0.0, 0.0)
+        if compiled and not COMPILED:
+            raise SandboxError("the compiled physics step is not built: reinstall the package")
+        self._kernel = (
+            StepKernel(
+                spec,
+                self.dt,
+                self._motor,
+                self._levers,
+                self._layout,
+                self._coefficients,
+                self._flat_tracks,
+            )
+            if COMPILED and compiled is not False
+            else None
+        )
         self.reset(Pose(*level.start_pose_rad))
 
     # ------------------------------------------------------------------ protocol
@@ -144,6 +169,8 @@ class PhysicsBackend:
         after a reset repeats bit for bit.
         """
         self._build_space(pose)
+        if self._kernel is not None:
+            self._kernel.bind(self._space, self._body)
         self._wl = self._wr = 0.0
         self._drive_l = self._drive_r = TrackDrive(0.0, 0.0, 0.0)
         self._modes = (0.0, 0.0)
@@ -166,7 +193,52 @@ class PhysicsBackend:
             raise ValueError(f"wheel speed command must be finite, got {command}")
         cmd_l = min(wmax, max(-wmax, cmd_l))
         cmd_r = min(wmax, max(-wmax, cmd_r))
+        kernel = self._kernel
+        if kernel is None:
+            self._advance_python(cmd_l, cmd_r, steps)
+            return
+        ctx, step, end = kernel.ctx, kernel.step, kernel.end
+        touching, on_bumps = self._touching, self._on_bumps
+        varying = not self._terrain.empty
+        contact_steps = 0
+        for _ in range(steps):
+            # The robot's contacts at this pose when it is over a bump or on terrain
+            # patches (1: the general sums), else the flat-ground sums (0).
+            general = self._load_contacts(kernel) if on_bumps or varying else 0
+            step(ctx, cmd_l, cmd_r, general)
+            if touching:
+                end(ctx, 1)
+                contact_steps += 1
+            else:
+                end(ctx, 0)
+        self._wl, self._wr = ctx.speed_l, ctx.speed_r
+        self._steps += steps
+        self._contact_steps += contact_steps
+        self._last_wrench = (ctx.fx, ctx.fy, ctx.tq)
 
+    def _load_contacts(self, kernel: StepKernel) -> int:
+        """Hand the kernel the contacts at the body's pose, as :func:`pose_terms` finds them.
+
+        Returns:
+            1 when the step takes the general sums over them, 0 for the flat-ground sums.
+        """
+        handle = self._body._body
+        pos, rot = _chipmunk.cpBodyGetPosition(handle), _chipmunk.cpBodyGetRotation(handle)
+        position, rotation = (pos.x, pos.y), (rot.x, rot.y)
+        spec, layout, terrain = self._spec, self._layout, self._terrain
+        if not terrain.empty:
+            mu_long, mu_lat, roll = terrain.coefficients(world_points(layout, position, rotation))
+            kernel.coefficients(mu_long.tolist(), mu_lat.tolist(), roll.tolist())
+        bumps = [self._bumps[i] for i in self._on_bumps]
+        near = bumps_under_tracks(spec, bumps, position, rotation) if bumps else []
+        pivots = track_pivots(spec, near, position, rotation, layout.side_loads) if near else []
+        if terrain.empty and not pivots:
+            return 0
+        kernel.contacts(pivots)
+        return 1
+
+    def _advance_python(self, cmd_l: float, cmd_r: float, steps: int) -> None:
+        """:meth:`advance` with the Python functions (the commands already clipped)."""
         spec = self._spec
         motor, dt = self._motor, self.dt
         radius = spec.wheel_radius_m

@@ -1,0 +1,150 @@
+"""The compiled physics step: ``_kernel_step.c``, built by cffi at install time.
+
+``PhysicsBackend.advance`` runs the step in C when the compiled module is there (every
+install builds it: ``_kernel_build.py``), and otherwise runs the Python functions of
+``friction`` and ``motors`` (:func:`sandbox.backends.physics.reference.advance_python`).
+Both give the same bits: the C functions repeat the Python ones operation by operation
+(each names its twin). The Python functions stay the documentation of the equations and
+the batch physics' code (``sandbox.tools.batch``).
+
+One C call per physics step takes the whole friction step of body and belts: it reads the
+body's velocity through chipmunk's own accessors (the pointers pymunk's compiled module
+exports), solves the implicit step with its relinearisations, sets the force and torque
+and steps the space; a second call finishes the motors once Python has seen whether a
+wall or rock touched the robot during that step. Python keeps what depends on pymunk's
+collision callbacks and on the level's geometry: which bumps the robot is over and where
+its tracks rest on them (``bumps.track_pivots``), and the terrain's coefficients.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import pymunk
+from pymunk._chipmunk import ffi as _pymunk_ffi
+from pymunk._chipmunk import lib as _chipmunk
+
+from sandbox.backends.physics.bumps import Pivot
+from sandbox.backends.physics.contacts import Layout
+from sandbox.backends.physics.friction import (
+    GAP_LEVER_M,
+    RELINEARISATIONS,
+    SETTLED_MPS,
+    FlatTrack,
+)
+from sandbox.backends.physics.motors import MotorConstants
+from sandbox.world.robot import RobotSpec
+
+try:
+    from sandbox.backends.physics._kernel import ffi, lib
+except ImportError:  # a source tree that was never built: the Python step runs
+    ffi = lib = None
+
+COMPILED: bool = lib is not None
+"""Whether the compiled step is there (``PhysicsBackend.advance`` then runs it)."""
+
+_CHIPMUNK = {
+    "get_velocity": ("cpBodyGetVelocity", "skid_vec (*)(void *)"),
+    "get_rotation": ("cpBodyGetRotation", "skid_vec (*)(void *)"),
+    "get_angular_velocity": ("cpBodyGetAngularVelocity", "double (*)(void *)"),
+    "set_force": ("cpBodySetForce", "void (*)(void *, skid_vec)"),
+    "set_torque": ("cpBodySetTorque", "void (*)(void *, double)"),
+    "space_step": ("cpSpaceStep", "void (*)(void *, double)"),
+}
+
+
+def _address(cdata: Any) -> int:
+    return int(_pymunk_ffi.cast("uintptr_t", cdata))
+
+
+class StepKernel:
+    """One robot's state for the compiled step (its constants, contacts and drives).
+
+    Args:
+        spec: the robot.
+        dt: physics step [s].
+        motor: its drive constants (``motors.motor_constants``).
+        levers: the tracks' y from the centre of mass [m] (``motors.track_levers``).
+        layout: its sample contacts.
+        coefficients: the robot's own (mu_long, mu_lat, rolling resistance) per sample.
+        tracks: its flat-ground contacts by track (``friction.flat_tracks``).
+    """
+
+    def __init__(
+        self,
+        spec: RobotSpec,
+        dt: float,
+        motor: MotorConstants,
+        levers: tuple[float, float],
+        layout: Layout,
+        coefficients: tuple[list[float], list[float], list[float]],
+        tracks: Sequence[FlatTrack],
+    ) -> None:
+        c = ffi.new("skid_ctx *")
+        self._arrays: list[Any] = []  # what the struct points into, kept alive here
+        c.dt, c.mass, c.inertia = dt, spec.mass_kg, spec.moment_of_inertia
+        c.eps2 = spec.slip_epsilon_mps * spec.slip_epsilon_mps
+        c.relinearisations, c.settled, c.gap_lever = RELINEARISATIONS, SETTLED_MPS, GAP_LEVER_M
+        c.gain, c.emf, c.volts = motor.gain, motor.emf, motor.volts
+        c.kp, c.ki, c.wheel_inertia = motor.kp, motor.ki, motor.inertia
+        c.lag, c.radius = motor.lag, motor.radius
+        c.lever_l, c.lever_r = levers
+        c.n_tracks = len(tracks)
+        for t, track in enumerate(tracks):
+            c.track_side[t], c.track_b[t], c.track_roll[t] = track.side, track.b, track.n_roll
+            c.track_count[t] = len(track.samples)
+            c.track_samples[t] = self._array([v for s in track.samples for v in s])
+        n = len(layout.loads)
+        c.n_samples = n
+        c.sample_x, c.sample_y = self._array(layout.x), self._array(layout.y)
+        c.sample_side = self._keep(ffi.new("int[]", layout.side))
+        c.sample_load = self._array(layout.loads)
+        c.side_load = list(layout.side_loads)
+        c.cg_x, c.cg_y = spec.com_offset_x_m, spec.com_offset_y_m
+        c.mu_long, c.mu_lat, c.roll = (self._array(v) for v in coefficients)
+        c.robot_mu_long, c.robot_mu_lat = spec.mu_long, spec.mu_lat
+        c.robot_roll = spec.rolling_resistance
+        c.terms = self._keep(ffi.new("double[]", 8 * (n + 2)))  # samples and two pivots
+        self._pivots = self._keep(ffi.new("double[]", 14))
+        self.ctx = c
+        self.step = lib.skid_step
+        self.end = lib.skid_end
+
+    def _keep(self, array: Any) -> Any:
+        self._arrays.append(array)
+        return array
+
+    def _array(self, values: Sequence[float]) -> Any:
+        return self._keep(ffi.new("double[]", list(values)))
+
+    def bind(self, space: pymunk.Space, body: pymunk.Body) -> None:
+        """Step ``body`` in ``space`` (a new space after every reset), drives at rest."""
+        c = self.ctx
+        c.body = ffi.cast("void *", _address(body._body))
+        c.space = ffi.cast("void *", _address(space._space))
+        for field, (name, kind) in _CHIPMUNK.items():
+            pointer = _address(_pymunk_ffi.addressof(_chipmunk, name))
+            setattr(c, field, ffi.cast(kind, pointer))
+        c.speed_l = c.ref_l = c.integral_l = c.speed_r = c.ref_r = c.integral_r = 0.0
+        c.mode_l = c.mode_r = 0.0
+        c.fx = c.fy = c.tq = 0.0
+
+    def coefficients(self, mu_long: list[float], mu_lat: list[float], roll: list[float]) -> None:
+        """Each sample's (mu_long, mu_lat, rolling resistance) for :meth:`contacts` [-]."""
+        c, n = self.ctx, len(mu_long)
+        c.mu_long[0:n], c.mu_lat[0:n], c.roll[0:n] = mu_long, mu_lat, roll
+
+    def contacts(self, pivots: Sequence[Pivot]) -> None:
+        """The general sums' contacts: the samples with their coefficients, then the pivots.
+
+        The numbers of ``contacts.contact_terms`` (computed in C, in its order).
+        """
+        values = [float(v) for p in pivots for v in p]
+        self._pivots[0 : len(values)] = values
+        lib.skid_contacts(self.ctx, self._pivots, len(pivots))
+
+    def wrench(self) -> tuple[float, float, float]:
+        """The last step's force (end-of-step body frame) [N] and torque [N m]."""
+        c = self.ctx
+        return (c.fx, c.fy, c.tq)
