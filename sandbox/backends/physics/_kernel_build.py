@@ -18,7 +18,7 @@ SOURCE = (HERE / "_kernel_step.c").read_text(encoding="utf-8")
 UNIX_FLAGS = ["-ffp-contract=off", "-fno-builtin-sin", "-fno-builtin-cos", "-fno-builtin-sincos"]
 
 ffibuilder = FFI()
-ffibuilder.cdef(HEADER)
+ffibuilder.cdef(HEADER + 'extern "Python" double skid_hypot(double, double);')
 ffibuilder.set_source(
     "sandbox.backends.physics._kernel",
     HEADER + SOURCE,

@@ -15,6 +15,10 @@
 #include <math.h>
 #include <stddef.h>
 
+/* Python's math.hypot, called back (kernel.py): CPython computes it with its own
+ * algorithm, not the C library's, and the pivots must round as in bumps.py. */
+static double skid_hypot(double x, double y);
+
 /* ------------------------------------------------------------------ the sums */
 
 /* friction.StepSums */
@@ -213,7 +217,7 @@ static void implicit_wrench(const skid_ctx *c, const skid_sums *s, double turn_x
     *otq = inertia * z2;
 }
 
-/* ------------------------------------------------------------------ the step */
+/* ------------------------------------------------------------------ the contacts */
 
 void skid_contacts(skid_ctx *c, const double *pivots, int n_pivots)
 {
@@ -255,6 +259,101 @@ void skid_contacts(skid_ctx *c, const double *pivots, int n_pivots)
     }
     c->n_terms = k;
 }
+
+/* ------------------------------------------------------------------ the bumps */
+
+/* bumps.bump_height(rho, R, h) / h for rho < R: the share q of the track's load. */
+static double bump_fraction(double rho, double radius, double height)
+{
+    const double c = cos(0.5 * M_PI * rho / radius);
+    return height * c * c / height;
+}
+
+/* bumps.bump_slope for rho < R [-]. */
+static double bump_slope(double rho, double radius, double height)
+{
+    return 0.5 * M_PI * height / radius * sin(M_PI * rho / radius);
+}
+
+/* Python's min(hi, max(lo, x)), ties included. */
+static double clamp(double x, double lo, double hi)
+{
+    const double above = x > lo ? x : lo;
+    return above < hi ? above : hi;
+}
+
+int skid_pose(skid_ctx *c, int n_over, int terrain)
+{
+    /* PhysicsBackend._load_contacts for the bumps c->bumps_over[0 .. n_over): those that
+     * reach a track's line (bumps.bumps_under_tracks), where each track rests on them
+     * (bumps.track_pivots), the contacts (skid_contacts). Returns 1 for the general
+     * sums, 0 for the flat-ground ones (no terrain and no pivot). */
+    const skid_vec pos = c->get_position(c->body);
+    const skid_vec rot = c->get_rotation(c->body);
+    const double px = pos.x, py = pos.y, co = rot.x, si = rot.y;
+    const double half = c->half_length, gauge = c->half_gauge;
+    int *near = c->bumps_near;
+    int n_near = 0;
+    for (int i = 0; i < n_over; i++) {
+        const int j = c->bumps_over[i];
+        const double dx = c->bump_x[j] - px, dy = c->bump_y[j] - py;
+        const double bx = co * dx + si * dy, by = co * dy - si * dx;
+        const double radius = c->bump_radius[j];
+        if (fabs(bx) < half + radius
+            && (fabs(by - gauge) < radius || fabs(by + gauge) < radius)) {
+            near[n_near++] = j;
+        }
+    }
+    double pivots[14];
+    int n_pivots = 0;
+    for (int side = 0; side < 2 && n_near > 0; side++) {
+        const double yline = side == 0 ? gauge : -gauge;
+        int found = 0;
+        double best_fraction = 0.0, best_x = 0.0, best_grip = 0.0;
+        double push_x = 0.0, push_y = 0.0;
+        for (int i = 0; i < n_near; i++) {
+            const int j = near[i];
+            const double dx = c->bump_x[j] - px, dy = c->bump_y[j] - py;
+            const double bx = co * dx + si * dy, by = co * dy - si * dx;
+            const double xp = clamp(bx, -half, half);
+            const double ex = xp - bx, ey = yline - by;
+            const double rho = skid_hypot(ex, ey);
+            const double radius = c->bump_radius[j], height = c->bump_height[j];
+            if (rho >= radius) {
+                continue;
+            }
+            const double fraction = bump_fraction(rho, radius, height);
+            if (!found || fraction > best_fraction) {
+                found = 1;
+                best_fraction = fraction;
+                best_x = xp;
+                best_grip = c->bump_grip[j];
+            }
+            if (rho > 0.0) {
+                const double push = c->side_load[side] * bump_slope(rho, radius, height) / rho;
+                push_x += push * ex;
+                push_y += push * ey;
+            }
+        }
+        if (found) {
+            double *q = pivots + 7 * n_pivots++;
+            q[0] = (double)side;
+            q[1] = best_x;
+            q[2] = yline;
+            q[3] = best_fraction;
+            q[4] = best_grip;
+            q[5] = push_x;
+            q[6] = push_y;
+        }
+    }
+    if (!terrain && n_pivots == 0) {
+        return 0;
+    }
+    skid_contacts(c, pivots, n_pivots);
+    return 1;
+}
+
+/* ------------------------------------------------------------------ the step */
 
 void skid_step(skid_ctx *c, double cmd_l, double cmd_r, int general)
 {

@@ -8,6 +8,7 @@ typedef struct {
     /* chipmunk's own accessors, as pymunk's compiled module exports them */
     void *body;
     void *space;
+    skid_vec (*get_position)(void *body);
     skid_vec (*get_velocity)(void *body);
     skid_vec (*get_rotation)(void *body);
     double (*get_angular_velocity)(void *body);
@@ -47,6 +48,17 @@ typedef struct {
     double *roll;
     double robot_mu_long, robot_mu_lat, robot_roll;
 
+    /* the level's bumps (level.Bump, in the level's order) and the tracks' geometry */
+    int n_bumps;
+    double *bump_x;
+    double *bump_y;
+    double *bump_radius;
+    double *bump_height;
+    double *bump_grip;
+    double half_length, half_gauge;
+    int *bumps_over; /* the indices of the bumps under the robot's box, for skid_pose */
+    int *bumps_near; /* room for those of them that reach a track */
+
     /* the contacts of the general sums (friction.ContactTerms, 8 numbers each) */
     int n_terms;
     double *terms;
@@ -64,5 +76,6 @@ typedef struct {
 } skid_ctx;
 
 void skid_contacts(skid_ctx *c, const double *pivots, int n_pivots);
+int skid_pose(skid_ctx *c, int n_over, int terrain);
 void skid_step(skid_ctx *c, double cmd_l, double cmd_r, int general);
 void skid_end(skid_ctx *c, int touching);

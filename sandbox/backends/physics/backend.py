@@ -144,6 +144,7 @@ class PhysicsBackend:
                 self._layout,
                 self._coefficients,
                 self._flat_tracks,
+                self._bumps,
             )
             if COMPILED and compiled is not False
             else None
@@ -222,20 +223,14 @@ class PhysicsBackend:
         Returns:
             1 when the step takes the general sums over them, 0 for the flat-ground sums.
         """
-        handle = self._body._body
-        pos, rot = _chipmunk.cpBodyGetPosition(handle), _chipmunk.cpBodyGetRotation(handle)
-        position, rotation = (pos.x, pos.y), (rot.x, rot.y)
-        spec, layout, terrain = self._spec, self._layout, self._terrain
+        terrain = self._terrain
         if not terrain.empty:
-            mu_long, mu_lat, roll = terrain.coefficients(world_points(layout, position, rotation))
+            handle = self._body._body
+            pos, rot = _chipmunk.cpBodyGetPosition(handle), _chipmunk.cpBodyGetRotation(handle)
+            points = world_points(self._layout, (pos.x, pos.y), (rot.x, rot.y))
+            mu_long, mu_lat, roll = terrain.coefficients(points)
             kernel.coefficients(mu_long.tolist(), mu_lat.tolist(), roll.tolist())
-        bumps = [self._bumps[i] for i in self._on_bumps]
-        near = bumps_under_tracks(spec, bumps, position, rotation) if bumps else []
-        pivots = track_pivots(spec, near, position, rotation, layout.side_loads) if near else []
-        if terrain.empty and not pivots:
-            return 0
-        kernel.contacts(pivots)
-        return 1
+        return kernel.pose(self._on_bumps, not terrain.empty)
 
     def _advance_python(self, cmd_l: float, cmd_r: float, steps: int) -> None:
         """:meth:`advance` with the Python functions (the commands already clipped)."""

@@ -11,13 +11,16 @@ One C call per physics step takes the whole friction step of body and belts: it 
 body's velocity through chipmunk's own accessors (the pointers pymunk's compiled module
 exports), solves the implicit step with its relinearisations, sets the force and torque
 and steps the space; a second call finishes the motors once Python has seen whether a
-wall or rock touched the robot during that step. Python keeps what depends on pymunk's
-collision callbacks and on the level's geometry: which bumps the robot is over and where
-its tracks rest on them (``bumps.track_pivots``), and the terrain's coefficients.
+wall or rock touched the robot during that step. Over a bump, a third call finds where
+the tracks rest on it (``bumps.track_pivots`` in C) before the step. Python keeps what
+pymunk's collision callbacks keep (what the robot touches, which bumps are under it) and
+the terrain's coefficients; C calls back Python's ``math.hypot``, whose rounding is
+CPython's own.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -34,6 +37,7 @@ from sandbox.backends.physics.friction import (
     FlatTrack,
 )
 from sandbox.backends.physics.motors import MotorConstants
+from sandbox.world.level import Bump
 from sandbox.world.robot import RobotSpec
 
 try:
@@ -44,7 +48,16 @@ except ImportError:  # a source tree that was never built: the Python step runs
 COMPILED: bool = lib is not None
 """Whether the compiled step is there (``PhysicsBackend.advance`` then runs it)."""
 
+if COMPILED:
+
+    @ffi.def_extern()  # type: ignore[untyped-decorator]
+    def skid_hypot(x: float, y: float) -> float:
+        """``math.hypot`` for the C step's bump pivots [m]."""
+        return math.hypot(x, y)
+
+
 _CHIPMUNK = {
+    "get_position": ("cpBodyGetPosition", "skid_vec (*)(void *)"),
     "get_velocity": ("cpBodyGetVelocity", "skid_vec (*)(void *)"),
     "get_rotation": ("cpBodyGetRotation", "skid_vec (*)(void *)"),
     "get_angular_velocity": ("cpBodyGetAngularVelocity", "double (*)(void *)"),
@@ -69,6 +82,7 @@ class StepKernel:
         layout: its sample contacts.
         coefficients: the robot's own (mu_long, mu_lat, rolling resistance) per sample.
         tracks: its flat-ground contacts by track (``friction.flat_tracks``).
+        bumps: the level's bumps, in its order.
     """
 
     def __init__(
@@ -80,6 +94,7 @@ class StepKernel:
         layout: Layout,
         coefficients: tuple[list[float], list[float], list[float]],
         tracks: Sequence[FlatTrack],
+        bumps: Sequence[Bump],
     ) -> None:
         c = ffi.new("skid_ctx *")
         self._arrays: list[Any] = []  # what the struct points into, kept alive here
@@ -107,6 +122,14 @@ class StepKernel:
         c.robot_roll = spec.rolling_resistance
         c.terms = self._keep(ffi.new("double[]", 8 * (n + 2)))  # samples and two pivots
         self._pivots = self._keep(ffi.new("double[]", 14))
+        c.n_bumps = len(bumps)
+        c.bump_x, c.bump_y = self._array([b.x_m for b in bumps]), self._array([b.y_m for b in bumps])
+        c.bump_radius = self._array([b.radius_m for b in bumps])
+        c.bump_height = self._array([b.height_m for b in bumps])
+        c.bump_grip = self._array([b.friction_scale for b in bumps])
+        c.bumps_over = self._keep(ffi.new("int[]", len(bumps) + 1))
+        c.bumps_near = self._keep(ffi.new("int[]", len(bumps) + 1))
+        c.half_length, c.half_gauge = 0.5 * spec.track_contact_length_m, spec.half_gauge_m
         self.ctx = c
         self.step = lib.skid_step
         self.end = lib.skid_end
@@ -143,6 +166,18 @@ class StepKernel:
         values = [float(v) for p in pivots for v in p]
         self._pivots[0 : len(values)] = values
         lib.skid_contacts(self.ctx, self._pivots, len(pivots))
+
+    def pose(self, over: list[int], terrain: bool) -> int:
+        """Find the contacts at the body's pose over the bumps ``over`` (their indices).
+
+        Returns:
+            1 when the step takes the general sums over them (a track rests on a bump,
+            or ``terrain``: the coefficients of :meth:`coefficients`), 0 for the flat
+            ground's.
+        """
+        n = len(over)
+        self.ctx.bumps_over[0:n] = over
+        return int(lib.skid_pose(self.ctx, n, terrain))
 
     def wrench(self) -> tuple[float, float, float]:
         """The last step's force (end-of-step body frame) [N] and torque [N m]."""
