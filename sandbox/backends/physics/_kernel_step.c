@@ -194,6 +194,15 @@ static double drive_integral(const skid_ctx *c, double integral, double ref, dou
     return above < c->volts ? above : c->volts;
 }
 
+/* motors.drive_end for both tracks: the integrals, and the wheels at their new speed. */
+static void end_drives(skid_ctx *c)
+{
+    c->integral_l = drive_integral(c, c->integral_l, c->ref_l, c->wl, c->used_l);
+    c->integral_r = drive_integral(c, c->integral_r, c->ref_r, c->wr, c->used_r);
+    c->speed_l = c->wl;
+    c->speed_r = c->wr;
+}
+
 /* friction.implicit_wrench: (M + dt K) z = F(p) - K d by elimination; returns M z. */
 static void implicit_wrench(const skid_ctx *c, const skid_sums *s, double turn_x, double turn_y,
                             double turn_w, double *ox, double *oy, double *otq)
@@ -357,8 +366,13 @@ int skid_pose(skid_ctx *c, int n_over, int terrain)
 
 void skid_step(skid_ctx *c, double cmd_l, double cmd_r, int general)
 {
-    /* PhysicsBackend.advance's loop body up to space.step, the same steps in order. */
+    /* PhysicsBackend._advance_python's loop body, the same steps in order: the command
+     * clipped to +-W_max, the drives' start, the implicit step and its relinearisations,
+     * the force and torque, space.step, and the drives' end as if no wall or rock had
+     * touched the robot (skid_retake redoes it when one did). */
     const double dt = c->dt, radius = c->radius;
+    cmd_l = clamp(cmd_l, -c->wheel_max, c->wheel_max);
+    cmd_r = clamp(cmd_r, -c->wheel_max, c->wheel_max);
     const double w0l = c->speed_l, w0r = c->speed_r;
     drive_begin(c, w0l, &c->ref_l, c->integral_l, cmd_l, &c->volts_l);
     drive_begin(c, w0r, &c->ref_r, c->integral_r, cmd_r, &c->volts_r);
@@ -426,34 +440,54 @@ void skid_step(skid_ctx *c, double cmd_l, double cmd_r, int general)
     c->fx = fx;
     c->fy = fy;
     c->tq = tq;
+    c->start_integral_l = c->integral_l;
+    c->start_integral_r = c->integral_r;
+    end_drives(c);
 }
 
-void skid_end(skid_ctx *c, int touching)
+void skid_retake(skid_ctx *c)
 {
-    /* The rest of the loop body: the belts' retake when a wall or a rock touches, then
-     * motors.drive_end for both tracks. */
+    /* A wall or a rock stopped part of what the friction step moved: the belts take
+     * their step again against the body's actual velocity (held there), and the drives
+     * end from there instead (skid_step ended them as if nothing had touched). */
     const double radius = c->radius;
     const double w0l = c->w0_l, w0r = c->w0_r;
-    if (touching) {
-        const skid_vec vel = c->get_velocity(c->body);
-        const skid_vec rot = c->get_rotation(c->body);
-        const double vwx = vel.x, vwy = vel.y, co = rot.x, si = rot.y;
-        const double w = c->get_angular_velocity(c->body);
-        const skid_sums s = sums_at(c, c->general, co * vwx + si * vwy, co * vwy - si * vwx, w,
-                                    radius * w0l, radius * w0r);
-        const double used_l = c->mode_l, used_r = c->mode_r;
-        double hl, rl, hr, rr;
-        belt_row(c, w0l, w0l, c->volts_l, used_l, s.belt_l, s.cond_l, &hl, &rl);
-        belt_row(c, w0r, w0r, c->volts_r, used_r, s.belt_r, s.cond_r, &hr, &rr);
-        c->wl = belt_speed(c, w0l, hl, rl, s.cond_l, c->lever_l, 0.0, 0.0);
-        c->wr = belt_speed(c, w0r, hr, rr, s.cond_r, c->lever_r, 0.0, 0.0);
-        c->mode_l = voltage_mode(c, w0l, c->wl, c->volts_l, used_l);
-        c->mode_r = voltage_mode(c, w0r, c->wr, c->volts_r, used_r);
-        c->used_l = used_l;
-        c->used_r = used_r;
-    }
-    c->integral_l = drive_integral(c, c->integral_l, c->ref_l, c->wl, c->used_l);
-    c->integral_r = drive_integral(c, c->integral_r, c->ref_r, c->wr, c->used_r);
-    c->speed_l = c->wl;
-    c->speed_r = c->wr;
+    c->integral_l = c->start_integral_l;
+    c->integral_r = c->start_integral_r;
+    const skid_vec vel = c->get_velocity(c->body);
+    const skid_vec rot = c->get_rotation(c->body);
+    const double vwx = vel.x, vwy = vel.y, co = rot.x, si = rot.y;
+    const double w = c->get_angular_velocity(c->body);
+    const skid_sums s = sums_at(c, c->general, co * vwx + si * vwy, co * vwy - si * vwx, w,
+                                radius * w0l, radius * w0r);
+    const double used_l = c->mode_l, used_r = c->mode_r;
+    double hl, rl, hr, rr;
+    belt_row(c, w0l, w0l, c->volts_l, used_l, s.belt_l, s.cond_l, &hl, &rl);
+    belt_row(c, w0r, w0r, c->volts_r, used_r, s.belt_r, s.cond_r, &hr, &rr);
+    c->wl = belt_speed(c, w0l, hl, rl, s.cond_l, c->lever_l, 0.0, 0.0);
+    c->wr = belt_speed(c, w0r, hr, rr, s.cond_r, c->lever_r, 0.0, 0.0);
+    c->mode_l = voltage_mode(c, w0l, c->wl, c->volts_l, used_l);
+    c->mode_r = voltage_mode(c, w0r, c->wr, c->volts_r, used_r);
+    c->used_l = used_l;
+    c->used_r = used_r;
+    end_drives(c);
+}
+
+void skid_state(skid_ctx *c)
+{
+    /* PhysicsBackend.state's numbers: the pose, and the twist of the geometric centre
+     * (the CoM's velocity minus r x the CoM offset, body frame). */
+    const skid_vec pos = c->get_position(c->body);
+    const skid_vec vel = c->get_velocity(c->body);
+    const skid_vec rot = c->get_rotation(c->body);
+    const double vwx = vel.x, vwy = vel.y, co = rot.x, si = rot.y;
+    const double w = c->get_angular_velocity(c->body);
+    c->state[0] = pos.x;
+    c->state[1] = pos.y;
+    c->state[2] = c->get_angle(c->body);
+    c->state[3] = co * vwx + si * vwy + w * c->cg_y;
+    c->state[4] = co * vwy - si * vwx - w * c->cg_x;
+    c->state[5] = w;
+    c->state[6] = c->speed_l;
+    c->state[7] = c->speed_r;
 }

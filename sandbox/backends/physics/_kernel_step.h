@@ -11,6 +11,7 @@ typedef struct {
     skid_vec (*get_position)(void *body);
     skid_vec (*get_velocity)(void *body);
     skid_vec (*get_rotation)(void *body);
+    double (*get_angle)(void *body);
     double (*get_angular_velocity)(void *body);
     void (*set_force)(void *body, skid_vec force);
     void (*set_torque)(void *body, double torque);
@@ -18,7 +19,7 @@ typedef struct {
 
     /* the step: rate, body, slip scale, friction.RELINEARISATIONS, SETTLED_MPS and
      * GAP_LEVER_M */
-    double dt, mass, inertia, eps2;
+    double dt, mass, inertia, eps2, wheel_max;
     int relinearisations;
     double settled, gap_lever;
 
@@ -67,15 +68,20 @@ typedef struct {
     double speed_l, ref_l, integral_l, speed_r, ref_r, integral_r;
     double mode_l, mode_r;
 
-    /* the step in progress, between skid_step and skid_end */
+    /* the last step, for skid_retake */
     int general;
     double volts_l, volts_r, w0_l, w0_r, wl, wr, used_l, used_r;
+    double start_integral_l, start_integral_r;
 
     /* the last step's wrench: force (end-of-step body frame) and torque */
     double fx, fy, tq;
+
+    /* skid_state's output: x, y [m], angle [rad], u, v [m/s], r [rad/s], W_l, W_r */
+    double state[8];
 } skid_ctx;
 
 void skid_contacts(skid_ctx *c, const double *pivots, int n_pivots);
 int skid_pose(skid_ctx *c, int n_over, int terrain);
 void skid_step(skid_ctx *c, double cmd_l, double cmd_r, int general);
-void skid_end(skid_ctx *c, int touching);
+void skid_retake(skid_ctx *c);
+void skid_state(skid_ctx *c);

@@ -188,49 +188,33 @@ class PhysicsBackend:
         """
         if steps <= 0:
             return
-        wmax = self._wheel_max
         cmd_l, cmd_r = float(command.left), float(command.right)
         if not (math.isfinite(cmd_l) and math.isfinite(cmd_r)):
             raise ValueError(f"wheel speed command must be finite, got {command}")
-        cmd_l = min(wmax, max(-wmax, cmd_l))
-        cmd_r = min(wmax, max(-wmax, cmd_r))
         kernel = self._kernel
         if kernel is None:
-            self._advance_python(cmd_l, cmd_r, steps)
+            wmax = self._wheel_max
+            self._advance_python(min(wmax, max(-wmax, cmd_l)), min(wmax, max(-wmax, cmd_r)), steps)
             return
-        ctx, step, end = kernel.ctx, kernel.step, kernel.end
-        touching, on_bumps = self._touching, self._on_bumps
-        varying = not self._terrain.empty
-        contact_steps = 0
-        for _ in range(steps):
-            # The robot's contacts at this pose when it is over a bump or on terrain
-            # patches (1: the general sums), else the flat-ground sums (0).
-            general = self._load_contacts(kernel) if on_bumps or varying else 0
-            step(ctx, cmd_l, cmd_r, general)
-            if touching:
-                end(ctx, 1)
-                contact_steps += 1
-            else:
-                end(ctx, 0)
-        self._wl, self._wr = ctx.speed_l, ctx.speed_r
+        load = self._load_contacts if not self._terrain.empty else None
+        self._contact_steps += kernel.advance(
+            cmd_l, cmd_r, steps, self._touching, self._on_bumps, load
+        )
         self._steps += steps
-        self._contact_steps += contact_steps
-        self._last_wrench = (ctx.fx, ctx.fy, ctx.tq)
 
-    def _load_contacts(self, kernel: StepKernel) -> int:
-        """Hand the kernel the contacts at the body's pose, as :func:`pose_terms` finds them.
+    def _load_contacts(self) -> int:
+        """Hand the kernel the contacts at the body's pose on terrain, as :func:`pose_terms`.
 
         Returns:
-            1 when the step takes the general sums over them, 0 for the flat-ground sums.
+            1: the step takes the general sums over them.
         """
-        terrain = self._terrain
-        if not terrain.empty:
-            handle = self._body._body
-            pos, rot = _chipmunk.cpBodyGetPosition(handle), _chipmunk.cpBodyGetRotation(handle)
-            points = world_points(self._layout, (pos.x, pos.y), (rot.x, rot.y))
-            mu_long, mu_lat, roll = terrain.coefficients(points)
-            kernel.coefficients(mu_long.tolist(), mu_lat.tolist(), roll.tolist())
-        return kernel.pose(self._on_bumps, not terrain.empty)
+        kernel, handle = self._kernel, self._body._body
+        assert kernel is not None
+        pos, rot = _chipmunk.cpBodyGetPosition(handle), _chipmunk.cpBodyGetRotation(handle)
+        points = world_points(self._layout, (pos.x, pos.y), (rot.x, rot.y))
+        mu_long, mu_lat, roll = self._terrain.coefficients(points)
+        kernel.coefficients(mu_long.tolist(), mu_lat.tolist(), roll.tolist())
+        return kernel.pose(self._on_bumps, True)
 
     def _advance_python(self, cmd_l: float, cmd_r: float, steps: int) -> None:
         """:meth:`advance` with the Python functions (the commands already clipped)."""
@@ -357,6 +341,11 @@ class PhysicsBackend:
 
         The numbers of ``space.robot_state``, read through chipmunk's accessors.
         """
+        if self._kernel is not None:
+            x, y, angle, u, v, r, wl, wr = self._kernel.read_state()
+            return RobotState(
+                self._steps * self.dt, Pose(x, y, angle), Twist(u, v, r), WheelSpeeds(wl, wr)
+            )
         handle, spec = self._body._body, self._spec
         pos, vel = _chipmunk.cpBodyGetPosition(handle), _chipmunk.cpBodyGetVelocity(handle)
         rot = _chipmunk.cpBodyGetRotation(handle)
@@ -391,7 +380,7 @@ class PhysicsBackend:
         The torque is about the centre of mass; it is the implicit step's wrench
         M (q+ - q) / dt, which equals the contacts' friction at a steady state.
         """
-        return self._last_wrench
+        return self._last_wrench if self._kernel is None else self._kernel.wrench()
 
     def contact_terms(self) -> list[ContactTerms]:
         """The contacts the friction sums over at the body's current pose."""

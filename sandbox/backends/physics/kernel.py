@@ -7,12 +7,13 @@ Both give the same bits: the C functions repeat the Python ones operation by ope
 (each names its twin). The Python functions stay the documentation of the equations and
 the batch physics' code (``sandbox.tools.batch``).
 
-One C call per physics step takes the whole friction step of body and belts: it reads the
-body's velocity through chipmunk's own accessors (the pointers pymunk's compiled module
-exports), solves the implicit step with its relinearisations, sets the force and torque
-and steps the space; a second call finishes the motors once Python has seen whether a
-wall or rock touched the robot during that step. Over a bump, a third call finds where
-the tracks rest on it (``bumps.track_pivots`` in C) before the step. Python keeps what
+One C call per physics step takes the whole step of body and belts: it reads the body's
+velocity through chipmunk's own accessors (the pointers pymunk's compiled module
+exports), solves the implicit step with its relinearisations, sets the force and torque,
+steps the space and ends the drives' step. When a wall or rock touched the robot during
+that step, a second call retakes the belts' step against the body's actual velocity. Over
+a bump, a call before the step finds where the tracks rest on it (``bumps.track_pivots``
+in C). Python keeps what
 pymunk's collision callbacks keep (what the robot touches, which bumps are under it) and
 the terrain's coefficients; C calls back Python's ``math.hypot``, whose rounding is
 CPython's own.
@@ -21,7 +22,7 @@ CPython's own.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import pymunk
@@ -60,6 +61,7 @@ _CHIPMUNK = {
     "get_position": ("cpBodyGetPosition", "skid_vec (*)(void *)"),
     "get_velocity": ("cpBodyGetVelocity", "skid_vec (*)(void *)"),
     "get_rotation": ("cpBodyGetRotation", "skid_vec (*)(void *)"),
+    "get_angle": ("cpBodyGetAngle", "double (*)(void *)"),
     "get_angular_velocity": ("cpBodyGetAngularVelocity", "double (*)(void *)"),
     "set_force": ("cpBodySetForce", "void (*)(void *, skid_vec)"),
     "set_torque": ("cpBodySetTorque", "void (*)(void *, double)"),
@@ -100,6 +102,7 @@ class StepKernel:
         self._arrays: list[Any] = []  # what the struct points into, kept alive here
         c.dt, c.mass, c.inertia = dt, spec.mass_kg, spec.moment_of_inertia
         c.eps2 = spec.slip_epsilon_mps * spec.slip_epsilon_mps
+        c.wheel_max = spec.max_wheel_speed_radps
         c.relinearisations, c.settled, c.gap_lever = RELINEARISATIONS, SETTLED_MPS, GAP_LEVER_M
         c.gain, c.emf, c.volts = motor.gain, motor.emf, motor.volts
         c.kp, c.ki, c.wheel_inertia = motor.kp, motor.ki, motor.inertia
@@ -131,8 +134,7 @@ class StepKernel:
         c.bumps_near = self._keep(ffi.new("int[]", len(bumps) + 1))
         c.half_length, c.half_gauge = 0.5 * spec.track_contact_length_m, spec.half_gauge_m
         self.ctx = c
-        self.step = lib.skid_step
-        self.end = lib.skid_end
+        self.state = c.state
 
     def _keep(self, array: Any) -> Any:
         self._arrays.append(array)
@@ -152,6 +154,51 @@ class StepKernel:
         c.speed_l = c.ref_l = c.integral_l = c.speed_r = c.ref_r = c.integral_r = 0.0
         c.mode_l = c.mode_r = 0.0
         c.fx = c.fy = c.tq = 0.0
+
+    def advance(
+        self,
+        left: float,
+        right: float,
+        steps: int,
+        touching: list[pymunk.Shape],
+        over: list[int],
+        load: Callable[[], int] | None,
+    ) -> int:
+        """Hold the wheel command (left, right) [rad/s] for ``steps`` physics steps.
+
+        Args:
+            left: left wheel command (finite; clipped to the robot's top speed in C).
+            right: right wheel command.
+            steps: physics steps.
+            touching: the walls and rocks touching the robot (kept by the space).
+            over: the bumps under the robot's box (kept by the space).
+            load: loads the contacts at the body's pose when the ground varies under
+                the robot (terrain), returning 1 (the general sums); None on flat ground.
+
+        Returns:
+            The physics steps during which a wall or rock touched the robot.
+        """
+        ctx, step, retake, pose = self.ctx, lib.skid_step, lib.skid_retake, self.pose
+        touched = 0
+        for _ in range(steps):
+            # The contacts at this pose over a bump or terrain (1: the general sums), else
+            # the flat ground's (0).
+            if load is not None:
+                general = load()
+            elif over:
+                general = pose(over, False)
+            else:
+                general = 0
+            step(ctx, left, right, general)
+            if touching:
+                retake(ctx)
+                touched += 1
+        return touched
+
+    def read_state(self) -> list[float]:
+        """x, y [m], angle [rad], the centre's (u, v) [m/s] and r [rad/s], W_l, W_r [rad/s]."""
+        lib.skid_state(self.ctx)
+        return ffi.unpack(self.state, 8)  # type: ignore[no-any-return]
 
     def coefficients(self, mu_long: list[float], mu_lat: list[float], roll: list[float]) -> None:
         """Each sample's (mu_long, mu_lat, rolling resistance) for :meth:`contacts` [-]."""
