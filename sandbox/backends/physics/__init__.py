@@ -13,7 +13,7 @@ The package is split by concept (``docs/physics.md`` explains each):
 
 from __future__ import annotations
 
-from sandbox.backends.physics.backend import PhysicsBackend, pose_terms
+from sandbox.backends.physics.backend import PhysicsBackend
 from sandbox.backends.physics.bumps import (
     Pivot,
     bump_height,
@@ -21,7 +21,12 @@ from sandbox.backends.physics.bumps import (
     bumps_under_tracks,
     track_pivots,
 )
-from sandbox.backends.physics.contacts import Layout, contact_terms, robot_coefficients
+from sandbox.backends.physics.contacts import (
+    Layout,
+    contact_terms,
+    pose_terms,
+    robot_coefficients,
+)
 from sandbox.backends.physics.friction import (
     RELINEARISATIONS,
     SETTLED_MPS,

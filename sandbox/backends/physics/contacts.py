@@ -14,9 +14,11 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from sandbox.backends.physics.bumps import Pivot
+from sandbox.backends.physics.bumps import Pivot, bumps_under_tracks, track_pivots
 from sandbox.backends.physics.friction import ContactTerms
+from sandbox.world.level import Bump
 from sandbox.world.robot import RobotSpec
+from sandbox.world.terrain import TerrainMap
 
 FloatArray = NDArray[np.float64]
 
@@ -110,3 +112,36 @@ def world_points(
     x = np.array(layout.x)
     y = np.array(layout.y)
     return np.column_stack([px + co * x - si * y, py + si * x + co * y])
+
+
+def pose_terms(
+    spec: RobotSpec,
+    layout: Layout,
+    terrain: TerrainMap,
+    coefficients: tuple[list[float], list[float], list[float]],
+    bumps: list[Bump],
+    position: tuple[float, float],
+    rotation: tuple[float, float],
+) -> list[ContactTerms] | None:
+    """The contacts of a robot at a pose: each sample's terrain, pivots where it rests.
+
+    ``None`` when they are the flat-ground contacts (no terrain patches and no track
+    resting on a bump): the step then takes the factored flat sums.
+
+    Args:
+        spec: the robot.
+        layout: its sample contacts.
+        terrain: the level's terrain patches.
+        coefficients: the robot's own (mu_long, mu_lat, rolling resistance) per sample.
+        bumps: the bumps the footprint overlaps.
+        position: the geometric centre (x, y) [m] (world frame).
+        rotation: (cos theta, sin theta) of the heading [-].
+    """
+    if not terrain.empty:
+        mu_long, mu_lat, roll = terrain.coefficients(world_points(layout, position, rotation))
+        coefficients = (mu_long.tolist(), mu_lat.tolist(), roll.tolist())
+    near = bumps_under_tracks(spec, bumps, position, rotation) if bumps else []
+    pivots = track_pivots(spec, near, position, rotation, layout.side_loads) if near else []
+    if terrain.empty and not pivots:
+        return None
+    return contact_terms(spec, layout, *coefficients, pivots)

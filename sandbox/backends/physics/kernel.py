@@ -126,7 +126,8 @@ class StepKernel:
         c.terms = self._keep(ffi.new("double[]", 8 * (n + 2)))  # samples and two pivots
         self._pivots = self._keep(ffi.new("double[]", 14))
         c.n_bumps = len(bumps)
-        c.bump_x, c.bump_y = self._array([b.x_m for b in bumps]), self._array([b.y_m for b in bumps])
+        c.bump_x = self._array([b.x_m for b in bumps])
+        c.bump_y = self._array([b.y_m for b in bumps])
         c.bump_radius = self._array([b.radius_m for b in bumps])
         c.bump_height = self._array([b.height_m for b in bumps])
         c.bump_grip = self._array([b.friction_scale for b in bumps])
