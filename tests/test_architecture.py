@@ -19,11 +19,13 @@ PACKAGES = ("sandbox", "controllers")
 def _modules() -> dict[str, Path]:
     found: dict[str, Path] = {}
     for package in PACKAGES:
-        for path in sorted((ROOT / package).rglob("*.py")):
-            parts = list(path.relative_to(ROOT).with_suffix("").parts)
-            if parts[-1] == "__init__":
-                parts.pop()
-            found[".".join(parts)] = path
+        # A compiled module is known by its type stub (.pyi).
+        for pattern in ("*.py", "*.pyi"):
+            for path in sorted((ROOT / package).rglob(pattern)):
+                parts = list(path.relative_to(ROOT).with_suffix("").parts)
+                if parts[-1] == "__init__":
+                    parts.pop()
+                found.setdefault(".".join(parts), path)
     return found
 
 
