@@ -35,7 +35,7 @@ def terrain_map(name: str) -> TerrainMap:
 
 
 # (level, a point inside one of its patches, away from every boundary)
-CASES = {"terrain-circle": (1.0, 0.8), "terrain-figure-eight": (2.12, 1.3)}
+CASES = {"terrain-circle": (2.0, 1.8), "terrain-figure-eight": (2.12, 1.3)}
 
 
 @pytest.mark.parametrize("method", ["coefficients", "exact"])

@@ -117,7 +117,14 @@ class IcrAdaptive(IcrSmc):
             0.01, gt=0, le=10.0, description="Model error of the yaw rate q_r [rad/s]."
         )
         icr_walk: float = Field(
-            0.003, ge=0, le=1.0, description="Random walk q_icr of the ICRs [m/sqrt(s)]."
+            0.01,
+            ge=0,
+            le=1.0,
+            description=(
+                "Random walk q_icr of the ICRs [m/sqrt(s)]: fast enough to converge within a "
+                "5 s stay on a new floor; through a webcam, whose errors drift with the "
+                "position, 0.003 gives steadier estimates."
+            ),
         )
         icr_initial_std_m: float = Field(
             0.01, gt=0, le=1.0, description="Initial standard deviation of the ICRs [m]."

@@ -177,7 +177,9 @@ def test_icr_adaptive_finds_the_kinematic_backends_icrs(tmp_path: Path) -> None:
         LEVELS / "figure-eight.toml", [f"kinematic.{k}={v}" for k, v in truth.items()]
     )
     start = {"y_icr_left_m": 0.05, "y_icr_right_m": -0.066, "x_icr_v_m": 0.008}
-    ctrl = make_controller("icr-adaptive", start)
+    # A slow random walk: the ICRs here are constant, so the variances must shrink well
+    # below their initial value (the default walk trades that for speed on a new floor).
+    ctrl = make_controller("icr-adaptive", {**start, "icr_walk": 0.003})
     result = run_level(
         level, controller=ctrl, backend="kinematic", duration_s=30.0, out_dir=tmp_path
     )
@@ -204,6 +206,54 @@ def test_icr_adaptive_does_not_learn_from_straight_driving() -> None:
     run_level(level, controller=ctrl, backend="kinematic", duration_s=10.0, plots=False)
     assert isinstance(ctrl, IcrAdaptive)
     assert ctrl.estimate == (0.05, -0.05, 0.0)
+
+
+def test_icr_adaptive_follows_the_floor_onto_the_tile() -> None:
+    """terrain-circle: carpet (the robot's own floor) to 7.8 s, then polished tile, which
+    moves the ICRs (less lateral grip). Once on the tile a while, the estimates are those
+    ``identify`` finds on a tile floor for a left turn, within 10 %, and the tracking error
+    there is well below that of ``icr-smc``, whose ICRs stay the carpet's."""
+    from sandbox.tools.identify import fits_by_turn_direction, identify_icr
+
+    level = load_level(LEVELS / "terrain-circle.toml")
+    tile = level.terrain[0]
+    assert tile.name == "polished tile"
+    on_tile = level.model_copy(
+        update={
+            "robot": level.robot.model_copy(
+                update={
+                    "mu_long": tile.mu_long,
+                    "mu_lat": tile.mu_lat,
+                    "rolling_resistance": tile.rolling_resistance,
+                }
+            ),
+            "terrain": [],
+        }
+    )
+    expected = fits_by_turn_direction(identify_icr(on_tile))["left"]
+    carpet = identify_icr(level)
+    assert carpet.chi > 1.05 * expected.chi  # the floors' ICRs differ enough to matter
+
+    errors = {}
+    for name in ("icr-smc", "icr-adaptive"):
+        ctrl = make_controller(name)
+        sim = run_level(level, controller=ctrl, duration_s=21.0, plots=False).sim
+        cols = list(sim.log.columns())
+        a = sim.log.array()
+        t = a[:, cols.index("t")]
+        window = (t >= 15.0) & (t <= 21.0)  # on the tile, after the change
+        err = np.hypot(
+            a[:, cols.index("x")] - a[:, cols.index("x_ref")],
+            a[:, cols.index("y")] - a[:, cols.index("y_ref")],
+        )
+        errors[name] = float(np.sqrt(np.mean(err[window] ** 2)))
+        if name == "icr-adaptive":
+            last = (t >= 20.0) & (t <= 21.0)
+            y_left = a[last, cols.index("icr_y_left")].mean()
+            y_right = a[last, cols.index("icr_y_right")].mean()
+            assert y_left == pytest.approx(expected.y_icr_left_m, rel=0.1)
+            assert y_right == pytest.approx(expected.y_icr_right_m, rel=0.1)
+    assert errors["icr-adaptive"] < 0.5 * errors["icr-smc"]
 
 
 MPC_OBS = st.builds(

@@ -174,6 +174,11 @@ def test_identify_prints_the_icrs(capsys: pytest.CaptureFixture[str]) -> None:
     # The map: every speed x radius, chi within a few per cent of the fit's.
     assert len(data["map"]) == 12
     assert all(abs(row["chi"] / data["chi"] - 1.0) < 0.05 for row in data["map"])
+    # Each turn direction on its own: the RP6 is symmetric, so a right turn is a left
+    # turn in the mirror (y_ICRl of one is -y_ICRr of the other).
+    left, right = data["left_turns"], data["right_turns"]
+    assert left["y_icr_left_m"] == pytest.approx(-right["y_icr_right_m"], rel=1e-9)
+    assert left["y_icr_right_m"] == pytest.approx(-right["y_icr_left_m"], rel=1e-9)
 
 
 def test_bad_level_file_names_file_and_key(tmp_path: Path) -> None:

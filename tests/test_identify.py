@@ -13,7 +13,14 @@ from typing import Any
 
 import pytest
 
-from sandbox.tools.identify import IcrFit, Manoeuvre, fit_icr, identify_icr, open_floor
+from sandbox.tools.identify import (
+    IcrFit,
+    Manoeuvre,
+    fit_icr,
+    fits_by_turn_direction,
+    identify_icr,
+    open_floor,
+)
 from sandbox.world.level import Level, validate_level
 from sandbox.world.robot import GRAVITY
 
@@ -83,6 +90,38 @@ def test_fit_recovers_a_known_model() -> None:
 def test_fit_needs_turning_manoeuvres() -> None:
     with pytest.raises(ValueError, match="turn"):
         fit_icr(synthetic(0.07, -0.07, 0.0, [(5, 5), (10, 10), (3, 4)])[:2], 0.095)
+
+
+def test_fits_by_turn_direction_fit_each_direction_alone() -> None:
+    """Left turns from one model, right turns from its mirror image: the joint fit
+    averages them, the per-direction fits give each back exactly."""
+    left = synthetic(0.062, -0.070, 0.002, [(2, 6), (4, 9)])
+    right = [
+        Manoeuvre(
+            m.wheel_right_radps,
+            m.wheel_left_radps,
+            m.belt_right_mps,
+            m.belt_left_mps,
+            m.u_mps,
+            -m.v_mps,
+            -m.r_radps,
+            0.0,
+        )
+        for m in left
+    ]
+    joint = fit_icr(left + right, 0.095)
+    assert joint.y_icr_left_m == pytest.approx(-joint.y_icr_right_m, rel=1e-12)
+    assert 0.062 < joint.y_icr_left_m < 0.070
+    fits = fits_by_turn_direction(joint)
+    assert (fits["left"].y_icr_left_m, fits["left"].y_icr_right_m) == pytest.approx(
+        (0.062, -0.070), rel=1e-12
+    )
+    assert (fits["right"].y_icr_left_m, fits["right"].y_icr_right_m) == pytest.approx(
+        (0.070, -0.062), rel=1e-12
+    )
+    assert fits["left"].x_icr_v_m == pytest.approx(0.002, rel=1e-12)
+    only_left = fits_by_turn_direction(fit_icr(left, 0.095))
+    assert list(only_left) == ["left"]
 
 
 def test_identify_rejects_speeds_beyond_saturation() -> None:

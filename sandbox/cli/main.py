@@ -132,7 +132,7 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 def cmd_identify(args: argparse.Namespace) -> int:
     """``skidsteer identify``."""
-    from sandbox.tools.identify import icr_map, identify_icr
+    from sandbox.tools.identify import fits_by_turn_direction, icr_map, identify_icr
 
     level = level_or_default(args.level, args.set or [])
     try:
@@ -141,6 +141,11 @@ def cmd_identify(args: argparse.Namespace) -> int:
         raise SandboxError(f"--speed: {exc}") from None
     data = fit.to_json()
     data["fitted_at"] = "reference" if args.speed is None else f"{args.speed} m/s"
+    turns = fits_by_turn_direction(fit)
+    for name, one_way in turns.items():
+        part = one_way.to_json()
+        del part["manoeuvres"]  # the ones above, of this direction
+        data[f"{name}_turns"] = part
     if args.json:
         data["map"] = icr_map(level)
         print(json.dumps(data, indent=2))
@@ -151,6 +156,12 @@ def cmd_identify(args: argparse.Namespace) -> int:
         print(f"  y_ICRr = {data['y_icr_right_m']:+.4f} m   (track line at {-d / 2:+.4f} m)")
         print(f"  x_ICRv = {data['x_icr_v_m']:+.4f} m")
         print(f"  chi    = {data['chi']:.4f}   (effective gauge / real gauge)")
+        for name, one_way in turns.items():
+            print(
+                f"  {name} turns only: y_ICRl = {one_way.y_icr_left_m:+.4f} m, "
+                f"y_ICRr = {one_way.y_icr_right_m:+.4f} m, "
+                f"x_ICRv = {one_way.x_icr_v_m:+.4f} m"
+            )
     return 0
 
 

@@ -218,19 +218,23 @@ def measure_steady_state(
     )
 
 
-def fit_icr(manoeuvres: Sequence[Manoeuvre], track_gauge_m: float) -> IcrFit:
+def fit_icr(
+    manoeuvres: Sequence[Manoeuvre], track_gauge_m: float, *, min_turning: int = 2
+) -> IcrFit:
     """Least-squares ICR coordinates from steady-state manoeuvres.
 
     Solves r_i y_ICRl = u_i - V_l,i, r_i y_ICRr = u_i - V_r,i and -r_i x_ICRv = v_i in
-    the least-squares sense (module docstring).
+    the least-squares sense (module docstring). One turning manoeuvre determines the
+    three coordinates exactly; ``min_turning`` asks for more, so that the residuals say
+    how well one set of ICRs describes them all.
 
     Raises:
-        ValueError: fewer than two manoeuvres turn (|r| > 1e-6 rad/s).
+        ValueError: fewer than ``min_turning`` manoeuvres turn (|r| > 1e-6 rad/s).
 
     """
     turning = [m for m in manoeuvres if abs(m.r_radps) > 1e-6]
-    if len(turning) < 2:
-        raise ValueError("the ICR fit needs at least two manoeuvres that turn")
+    if len(turning) < max(1, min_turning):
+        raise ValueError(f"the ICR fit needs at least {max(1, min_turning)} manoeuvres that turn")
     r = np.array([m.r_radps for m in manoeuvres])
     u = np.array([m.u_mps for m in manoeuvres])
     v = np.array([m.v_mps for m in manoeuvres])
@@ -255,6 +259,23 @@ def fit_icr(manoeuvres: Sequence[Manoeuvre], track_gauge_m: float) -> IcrFit:
         rms_r_radps=_rms(r_fit - r),
         manoeuvres=tuple(manoeuvres),
     )
+
+
+def fits_by_turn_direction(fit: IcrFit) -> dict[str, IcrFit]:
+    """The fit's manoeuvres refitted per turn direction: ``left`` (r > 0), ``right`` (r < 0).
+
+    One set of ICRs fitted to mirrored turns is symmetric (y_ICRl = -y_ICRr for a
+    symmetric robot), but the ICRs of a turn need not be: the pair shifts sideways with
+    the direction of the turn, by a few per cent of the gauge on a grippy floor and far
+    more on ice (``docs/physics.md``, "What emerges"). This is what an online estimator
+    sees in a steady turn. A direction without a turning manoeuvre is left out.
+    """
+    out: dict[str, IcrFit] = {}
+    for name, sign in (("left", 1.0), ("right", -1.0)):
+        subset = [m for m in fit.manoeuvres if sign * m.r_radps > 1e-6]
+        if subset:
+            out[name] = fit_icr(subset, fit.track_gauge_m, min_turning=1)
+    return out
 
 
 def _rms(values: NDArray[np.float64]) -> float:
