@@ -228,7 +228,7 @@ static void implicit_wrench(const skid_ctx *c, const skid_sums *s, double turn_x
 
 /* ------------------------------------------------------------------ the contacts */
 
-void skid_contacts(skid_ctx *c, const double *pivots, int n_pivots)
+static void skid_contacts(skid_ctx *c, const double *pivots, int n_pivots)
 {
     /* contacts.contact_terms: every sample with its coefficients (c->mu_*), then the
      * pivots, each (side, x, y, fraction, grip, push_x, push_y) as bumps.Pivot. */

@@ -80,7 +80,6 @@ typedef struct {
     double state[8];
 } skid_ctx;
 
-void skid_contacts(skid_ctx *c, const double *pivots, int n_pivots);
 int skid_pose(skid_ctx *c, int n_over, int terrain);
 void skid_step(skid_ctx *c, double cmd_l, double cmd_r, int general);
 void skid_retake(skid_ctx *c);

@@ -2,7 +2,7 @@
 
 ``PhysicsBackend.advance`` runs the step in C when the compiled module is there (every
 install builds it: ``_kernel_build.py``), and otherwise runs the Python functions of
-``friction`` and ``motors`` (:func:`sandbox.backends.physics.reference.advance_python`).
+``friction`` and ``motors`` (``PhysicsBackend._advance_python``).
 Both give the same bits: the C functions repeat the Python ones operation by operation
 (each names its twin). The Python functions stay the documentation of the equations and
 the batch physics' code (``sandbox.tools.batch``).
@@ -10,13 +10,14 @@ the batch physics' code (``sandbox.tools.batch``).
 One C call per physics step takes the whole step of body and belts: it reads the body's
 velocity through chipmunk's own accessors (the pointers pymunk's compiled module
 exports), solves the implicit step with its relinearisations, sets the force and torque,
-steps the space and ends the drives' step. When a wall or rock touched the robot during
-that step, a second call retakes the belts' step against the body's actual velocity. Over
-a bump, a call before the step finds where the tracks rest on it (``bumps.track_pivots``
-in C). Python keeps what
-pymunk's collision callbacks keep (what the robot touches, which bumps are under it) and
-the terrain's coefficients; C calls back Python's ``math.hypot``, whose rounding is
-CPython's own.
+steps the space (chipmunk's ``cpSpaceStep``, as ``pymunk.Space.step`` calls it; its
+Python bookkeeping is for shapes added or removed during a step, which never happens
+here) and ends the drives' step. When a wall or rock touched the robot during that step,
+a second call retakes the belts' step against the body's actual velocity. Over a bump, a
+call before the step finds where the tracks rest on it (``bumps.track_pivots`` in C).
+Python keeps what pymunk's collision callbacks keep (what the robot touches, which bumps
+are under it) and the terrain's coefficients; C calls back Python's ``math.hypot``, whose
+rounding is CPython's own.
 """
 
 from __future__ import annotations
@@ -29,7 +30,6 @@ import pymunk
 from pymunk._chipmunk import ffi as _pymunk_ffi
 from pymunk._chipmunk import lib as _chipmunk
 
-from sandbox.backends.physics.bumps import Pivot
 from sandbox.backends.physics.contacts import Layout
 from sandbox.backends.physics.friction import (
     GAP_LEVER_M,
@@ -98,7 +98,7 @@ class StepKernel:
         tracks: Sequence[FlatTrack],
         bumps: Sequence[Bump],
     ) -> None:
-        c = ffi.new("skid_ctx *")
+        c = self.ctx = ffi.new("skid_ctx *")
         self._arrays: list[Any] = []  # what the struct points into, kept alive here
         c.dt, c.mass, c.inertia = dt, spec.mass_kg, spec.moment_of_inertia
         c.eps2 = spec.slip_epsilon_mps * spec.slip_epsilon_mps
@@ -124,18 +124,22 @@ class StepKernel:
         c.robot_mu_long, c.robot_mu_lat = spec.mu_long, spec.mu_lat
         c.robot_roll = spec.rolling_resistance
         c.terms = self._keep(ffi.new("double[]", 8 * (n + 2)))  # samples and two pivots
-        self._pivots = self._keep(ffi.new("double[]", 14))
         c.n_bumps = len(bumps)
         c.bump_x = self._array([b.x_m for b in bumps])
         c.bump_y = self._array([b.y_m for b in bumps])
         c.bump_radius = self._array([b.radius_m for b in bumps])
         c.bump_height = self._array([b.height_m for b in bumps])
         c.bump_grip = self._array([b.friction_scale for b in bumps])
-        c.bumps_over = self._keep(ffi.new("int[]", len(bumps) + 1))
-        c.bumps_near = self._keep(ffi.new("int[]", len(bumps) + 1))
+        self._room = 0
+        self._make_room(len(bumps))
         c.half_length, c.half_gauge = 0.5 * spec.track_contact_length_m, spec.half_gauge_m
-        self.ctx = c
         self.state = c.state
+
+    def _make_room(self, n: int) -> None:
+        """Room for ``n`` bump indices in ``skid_pose``'s two lists."""
+        self._room = max(n, 1)
+        self.ctx.bumps_over = self._keep(ffi.new("int[]", self._room))
+        self.ctx.bumps_near = self._keep(ffi.new("int[]", self._room))
 
     def _keep(self, array: Any) -> Any:
         self._arrays.append(array)
@@ -202,18 +206,9 @@ class StepKernel:
         return ffi.unpack(self.state, 8)  # type: ignore[no-any-return]
 
     def coefficients(self, mu_long: list[float], mu_lat: list[float], roll: list[float]) -> None:
-        """Each sample's (mu_long, mu_lat, rolling resistance) for :meth:`contacts` [-]."""
+        """Each sample's (mu_long, mu_lat, rolling resistance) for :meth:`pose` [-]."""
         c, n = self.ctx, len(mu_long)
         c.mu_long[0:n], c.mu_lat[0:n], c.roll[0:n] = mu_long, mu_lat, roll
-
-    def contacts(self, pivots: Sequence[Pivot]) -> None:
-        """The general sums' contacts: the samples with their coefficients, then the pivots.
-
-        The numbers of ``contacts.contact_terms`` (computed in C, in its order).
-        """
-        values = [float(v) for p in pivots for v in p]
-        self._pivots[0 : len(values)] = values
-        lib.skid_contacts(self.ctx, self._pivots, len(pivots))
 
     def pose(self, over: list[int], terrain: bool) -> int:
         """Find the contacts at the body's pose over the bumps ``over`` (their indices).
@@ -224,6 +219,8 @@ class StepKernel:
             ground's.
         """
         n = len(over)
+        if n > self._room:
+            self._make_room(n)
         self.ctx.bumps_over[0:n] = over
         return int(lib.skid_pose(self.ctx, n, terrain))
 
