@@ -54,13 +54,23 @@ SENSORS: dict[str, tuple[list[str], dict[str, Any]]] = {
             'sensor.camera.preset="webcam"',
             "sensor.camera.latency_compensation=true",
         ],
-        {"icr_walk": 0.003},
+        {"icr_walk": 0.003, "pose_std_m": 0.002, "heading_std_rad": 0.02},
+    ),
+    "webcam, pose filter": (
+        [
+            "sensor.kind=vision",
+            'sensor.camera.preset="webcam"',
+            'sensor.estimator="ekf"',
+        ],
+        {"icr_walk": 0.003, "pose_std_m": 0.002, "heading_std_rad": 0.02},
     ),
 }
 """Sensor name -> (level overrides, ``icr-adaptive`` parameters). The webcam is the
 paper's (noise, JPEG, rolling shutter, lens terms the calibration cannot fit, one frame of
-latency at 15 fps) with its latency predicted away; its errors drift with the position,
-so the filter's ICRs take a slower random walk there."""
+latency at 15 fps), its latency predicted away by extrapolation or by the pose filter
+(wheel odometry fused with the delayed frames, ``docs/vision.md``). Its errors are larger
+than the true pose's and drift with the position, so the ICR filter is told so (2 mm,
+0.02 rad) and its ICRs take a slower random walk."""
 
 MIN_STAY_S = 4.0
 """Shortest stay on a floor whose final estimates are scored [s]."""
