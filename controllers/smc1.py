@@ -53,7 +53,6 @@ from sandbox.world.types import (
     TrackingError,
     TwistCommand,
     WheelMapping,
-    wrap_angle,
 )
 
 
@@ -84,10 +83,7 @@ def reaching_rate(s: float, k: float, q: float, phi: float) -> float:
 
 def tracking_error(obs: Observation, wrap_heading: bool) -> TrackingError:
     """Eq. (6) between the observed pose and the reference, e3 optionally wrapped."""
-    err = TrackingError.between(obs.pose, obs.reference.pose)
-    if wrap_heading:
-        return TrackingError(err.e1, err.e2, wrap_angle(err.e3))
-    return err
+    return TrackingError.between(obs.pose, obs.reference, wrap=wrap_heading)
 
 
 def guarded_inverse(den: float, floor: float) -> float:

@@ -44,7 +44,12 @@ class SensorReading(NamedTuple):
 
 
 class PoseSensor(Protocol):
-    """What the simulation needs from a pose sensor."""
+    """What the simulation needs from a pose sensor.
+
+    A sensor that never looks at the rocks may set a class attribute ``sees_rocks =
+    False``: the simulation then passes an empty ``rocks`` list instead of reading the
+    rocks' poses from the backend at every control step.
+    """
 
     def reset(self, pose: Pose) -> None:
         """Start a run with the robot at ``pose``."""
@@ -57,6 +62,9 @@ class PoseSensor(Protocol):
 
 class TruthSensor:
     """The true pose, every control step."""
+
+    sees_rocks = False
+    """The true pose does not depend on the rocks: the simulation passes none."""
 
     def reset(self, pose: Pose) -> None:
         """Nothing to reset."""

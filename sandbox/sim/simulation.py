@@ -43,7 +43,6 @@ from sandbox.world.types import (
     TrackingError,
     TwistCommand,
     WheelSpeeds,
-    wrap_angle,
 )
 
 
@@ -104,29 +103,35 @@ def make_sensor(level: Level, rng: np.random.Generator) -> PoseSensor:
 def command_to_wheels(command: Command, level: Level) -> WheelSpeeds:
     """A controller's command as saturated wheel speeds [rad/s].
 
+    Values that are not ``float`` (ints, numpy scalars) are converted to ``float`` first;
+    a command whose values already are passes through as it is.
+
     Raises:
         CommandError: the command has the wrong type or a non-finite value.
     """
     if isinstance(command, TwistCommand):
         values: tuple[float, ...] = (command.u, command.v, command.r)
-        wheels = None
     elif isinstance(command, WheelSpeeds):
         values = (command.left, command.right)
-        wheels = command
     else:
         raise CommandError(f"expected a TwistCommand or WheelSpeeds, got {type(command).__name__}")
+    all_float = True
     for value in values:
-        numeric = type(value) is float or isinstance(value, numbers.Real)
-        if not numeric or not math.isfinite(value):
+        if type(value) is not float:
+            all_float = False
+            if not isinstance(value, numbers.Real):
+                raise CommandError(f"non-finite or non-numeric value in {command!r}")
+        if not math.isfinite(value):
             raise CommandError(f"non-finite or non-numeric value in {command!r}")
-    if wheels is None:
-        assert isinstance(command, TwistCommand)
-        return twist_to_wheels(
-            TwistCommand(float(command.u), float(command.v), float(command.r), command.mapping),
-            level.robot,
-        )
-    wheels = WheelSpeeds(float(wheels.left), float(wheels.right))
-    return saturate(wheels, level.robot.max_wheel_speed_radps)
+    if isinstance(command, TwistCommand):
+        if not all_float:
+            command = TwistCommand(
+                float(command.u), float(command.v), float(command.r), command.mapping
+            )
+        return twist_to_wheels(command, level.robot)
+    if not (all_float and type(command) is WheelSpeeds):
+        command = WheelSpeeds(float(command.left), float(command.right))
+    return saturate(command, level.robot.max_wheel_speed_radps)
 
 
 class Simulation:
@@ -230,17 +235,14 @@ class Simulation:
         return self._observe()
 
     def _observe(self) -> Observation:
+        t = self.time
         state = self.backend.state()
-        self._state = state
-        self._reading = self.sensor.measure(state, self.backend.rock_poses())
-        self._reference = self.trajectory.sample(self.time)
+        rocks = self.backend.rock_poses() if getattr(self.sensor, "sees_rocks", True) else []
+        reading = self.sensor.measure(state, rocks)
+        reference = self.trajectory.sample(t)
+        self._state, self._reading, self._reference = state, reading, reference
         self._obs = Observation(
-            self.time,
-            self.control_dt,
-            self._reading.pose,
-            self._reference,
-            state.wheels,
-            self._reading.fresh,
+            t, self.control_dt, reading.pose, reference, state.wheels, reading.fresh
         )
         return self._obs
 
@@ -277,31 +279,21 @@ class Simulation:
         """
         state, ref, reading = self._state, self._reference, self._reading
         pose = state.pose
-        err = TrackingError.between(pose, ref.pose)
+        err = TrackingError.between(pose, ref, wrap=True)
         self.log.append(
             (
                 self.time,
-                pose.x,
-                pose.y,
-                pose.theta,
-                reading.pose.x,
-                reading.pose.y,
-                reading.pose.theta,
+                *pose,  # x, y, theta
+                *reading.pose,  # x_est, y_est, theta_est
                 float(reading.fresh),
                 float(reading.detected),
                 ref.x,
                 ref.y,
                 ref.theta,
-                err.e1,
-                err.e2,
-                wrap_angle(err.e3),
-                wheels.left,
-                wheels.right,
-                state.wheels.left,
-                state.wheels.right,
-                state.twist.u,
-                state.twist.v,
-                state.twist.r,
+                *err,  # e1, e2, e3 (wrapped)
+                *wheels,  # wl_cmd, wr_cmd
+                *state.wheels,  # wl, wr
+                *state.twist,  # u, v, r
                 float(self.backend.contacts),
                 *reading_columns(reading),
             ),

@@ -159,15 +159,23 @@ class TrackingError(NamedTuple):
     e3: float
 
     @classmethod
-    def between(cls, pose: Pose, ref: Pose) -> TrackingError:
+    def between(
+        cls, pose: Pose, ref: Pose | ReferenceSample, *, wrap: bool = False
+    ) -> TrackingError:
         """Eq. (6): the error of ``pose`` relative to ``ref``, in the robot's frame.
+
+        ``ref`` is a pose or a reference sample (its x, y and theta). With ``wrap`` the
+        heading error e3 is wrapped to [-pi, pi) (:func:`wrap_angle`).
 
         >>> TrackingError.between(Pose(1.0, 2.0, 0.0), Pose(0.0, 2.0, 0.0)).e1
         1.0
+        >>> TrackingError.between(Pose(0.0, 0.0, 4.0), Pose(0.0, 0.0, 0.0), wrap=True).e3
+        -2.2831853071795862
         """
         c, s = math.cos(pose.theta), math.sin(pose.theta)
         dx, dy = pose.x - ref.x, pose.y - ref.y
-        return cls(dx * c + dy * s, -dx * s + dy * c, pose.theta - ref.theta)
+        e3 = pose.theta - ref.theta
+        return cls(dx * c + dy * s, -dx * s + dy * c, wrap_angle(e3) if wrap else e3)
 
 
 def wrap_angle(angle: float) -> float:

@@ -41,6 +41,10 @@ class CircleReference:
     _sign: float = field(init=False, repr=False)
     _phase: float = field(init=False, repr=False)
     _theta0: float = field(init=False, repr=False)
+    _center: tuple[float, float] = field(init=False, repr=False)
+    _radius: float = field(init=False, repr=False)
+    _start: float = field(init=False, repr=False)
+    _rate: float = field(init=False, repr=False)  # s Omega [rad/s]
 
     def __post_init__(self) -> None:
         spec = self.spec
@@ -56,22 +60,26 @@ class CircleReference:
         object.__setattr__(self, "_sign", sign)
         object.__setattr__(self, "_phase", phase)
         object.__setattr__(self, "_theta0", math.atan2(math.sin(tangent), math.cos(tangent)))
+        # the spec's numbers, read once rather than at every sample
+        object.__setattr__(self, "_center", tuple(spec.center_m))
+        object.__setattr__(self, "_radius", spec.radius_m)
+        object.__setattr__(self, "_start", spec.start_time_s)
+        object.__setattr__(self, "_rate", sign * omega)
 
     def sample(self, t: float) -> ReferenceSample:
         """Return the reference at time ``t`` [s]."""
         t = float(t)
-        spec = self.spec
-        cx, cy = spec.center_m
-        radius = spec.radius_m
-        tau = max(t - spec.start_time_s, 0.0)
-        turned = self._sign * self.omega_rad_s * tau  # [rad]
+        cx, cy = self._center
+        radius = self._radius
+        tau = max(t - self._start, 0.0)
+        turned = self._rate * tau  # [rad]
         alpha = self._phase + turned
         ca, sa = math.cos(alpha), math.sin(alpha)
         x, y = cx + radius * ca, cy + radius * sa
         theta = self._theta0 + turned
-        if t < spec.start_time_s:
+        if t < self._start:
             return held_sample(t, x, y, theta)
-        w = self._sign * self.omega_rad_s
+        w = self._rate
         w2 = self.omega_rad_s**2
         return moving_sample(
             t, x, y, theta, -radius * w * sa, radius * w * ca, -radius * w2 * ca, -radius * w2 * sa
