@@ -14,6 +14,8 @@ import math
 from sandbox.world.robot import RobotSpec
 from sandbox.world.types import TwistCommand, WheelMapping, WheelSpeeds
 
+_SIGNED = WheelMapping.SIGNED  # an enum member's lookup on its class is not free
+
 
 def twist_to_wheels(command: TwistCommand, spec: RobotSpec) -> WheelSpeeds:
     """Map a body twist to wheel speeds, eq. (18)-(19), then scale to saturation.
@@ -29,7 +31,7 @@ def twist_to_wheels(command: TwistCommand, spec: RobotSpec) -> WheelSpeeds:
     (4.0, 4.0)
     """
     speed = math.hypot(command.u, command.v)
-    if command.mapping is WheelMapping.SIGNED and command.u < 0.0:
+    if command.mapping is _SIGNED and command.u < 0.0:
         speed = -speed
     d, radius = spec.track_gauge_m, spec.wheel_radius_m
     right = (2.0 * speed + d * command.r) / (2.0 * radius)
