@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 from controllers import Controller, make_controller
 from controllers.icr import IcrSmc
 from sandbox.sim.runner import run_level
-from sandbox.tools.identify import fits_by_turn_direction, identify_icr
+from sandbox.tools.identify import fits_by_turn_direction, identify_icr, on_patch
 from sandbox.world.level import Level, load_level
 from sandbox.world.shipped import resolve_level
 from sandbox.world.terrain import TerrainMap
@@ -80,18 +80,10 @@ Array = NDArray[np.float64]
 
 
 def floor_levels(level: Level) -> dict[str, Level]:
-    """One level per floor: the robot's own ground and each patch's values on its robot."""
+    """One level per floor: the robot's own ground and each patch's (``identify --patch``)."""
     floors = {"start floor": level}
-    robot = level.robot
     for i, patch in enumerate(level.terrain):
-        update = {
-            key: value
-            for key in ("mu_long", "mu_lat", "rolling_resistance")
-            if (value := getattr(patch, key)) is not None
-        }
-        floors[patch.name or f"patch {i}"] = level.model_copy(
-            update={"robot": robot.model_copy(update=update), "terrain": []}
-        )
+        floors[patch.name or f"patch {i}"] = on_patch(level, patch.name)
     return floors
 
 

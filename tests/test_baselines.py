@@ -213,24 +213,10 @@ def test_icr_adaptive_follows_the_floor_onto_the_tile() -> None:
     moves the ICRs (less lateral grip). Once on the tile a while, the estimates are those
     ``identify`` finds on a tile floor for a left turn, within 10 %, and the tracking error
     there is well below that of ``icr-smc``, whose ICRs stay the carpet's."""
-    from sandbox.tools.identify import fits_by_turn_direction, identify_icr
+    from sandbox.tools.identify import fits_by_turn_direction, identify_icr, on_patch
 
     level = load_level(LEVELS / "terrain-circle.toml")
-    tile = level.terrain[0]
-    assert tile.name == "polished tile"
-    on_tile = level.model_copy(
-        update={
-            "robot": level.robot.model_copy(
-                update={
-                    "mu_long": tile.mu_long,
-                    "mu_lat": tile.mu_lat,
-                    "rolling_resistance": tile.rolling_resistance,
-                }
-            ),
-            "terrain": [],
-        }
-    )
-    expected = fits_by_turn_direction(identify_icr(on_tile))["left"]
+    expected = fits_by_turn_direction(identify_icr(on_patch(level, "polished tile")))["left"]
     carpet = identify_icr(level)
     assert carpet.chi > 1.05 * expected.chi  # the floors' ICRs differ enough to matter
 

@@ -165,6 +165,27 @@ def test_identify_fits_at_a_chosen_speed_and_rejects_a_bad_one(
     assert proc.stderr.startswith("skidsteer: error: --speed: ")
 
 
+def test_identify_fits_on_a_patch_and_names_a_missing_one(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """On terrain-circle the tile (0.35 both ways) is the robot's default floor's ratio,
+    so its chi is the default robot's; the carpet (1.3 across, 0.9 along) is wider."""
+    assert main(["identify", "terrain-circle", "--patch", "polished tile", "--json"]) == 0
+    tile = json.loads(capsys.readouterr().out)
+    assert main(["identify", "terrain-circle", "--json"]) == 0
+    carpet = json.loads(capsys.readouterr().out)
+    assert main(["identify", "paper-circle", "--json"]) == 0
+    default = json.loads(capsys.readouterr().out)
+    assert tile["chi"] == pytest.approx(default["chi"], rel=0.005)
+    assert carpet["chi"] > 1.05 * tile["chi"]
+    proc = run_cli("identify", "terrain-circle", "--patch", "lino")
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == (
+        "skidsteer: error: --patch: no terrain patch named 'lino' "
+        "(the level's patches: 'polished tile')"
+    )
+
+
 def test_identify_prints_the_icrs(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["identify", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)

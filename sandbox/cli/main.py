@@ -132,9 +132,14 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 def cmd_identify(args: argparse.Namespace) -> int:
     """``skidsteer identify``."""
-    from sandbox.tools.identify import fits_by_turn_direction, icr_map, identify_icr
+    from sandbox.tools.identify import fits_by_turn_direction, icr_map, identify_icr, on_patch
 
     level = level_or_default(args.level, args.set or [])
+    if args.patch is not None:
+        try:
+            level = on_patch(level, args.patch)
+        except ValueError as exc:
+            raise SandboxError(f"--patch: {exc}") from None
     try:
         fit = identify_icr(level, speed_mps=args.speed)
     except ValueError as exc:
@@ -321,6 +326,11 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         metavar="KEY=VALUE",
         help="override a level field, e.g. robot.mu_lat=1.2",
+    )
+    ident.add_argument(
+        "--patch",
+        metavar="NAME",
+        help="fit on the floor of the level's terrain patch NAME (default: the robot's own)",
     )
     ident.add_argument(
         "--speed",

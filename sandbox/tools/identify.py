@@ -165,6 +165,30 @@ def open_floor(level: Level) -> Level:
     )
 
 
+def on_patch(level: Level, name: str) -> Level:
+    """Copy ``level`` with its robot on the floor of the terrain patch ``name``.
+
+    The robot takes the patch's mu_long, mu_lat and rolling resistance (those the patch
+    leaves unset stay the robot's) and the patches go, so that :func:`identify_icr` fits
+    the ICRs of that floor.
+
+    Raises:
+        ValueError: the level has no patch of that name (the message lists its patches).
+    """
+    for patch in level.terrain:
+        if patch.name == name:
+            update = {
+                key: value
+                for key in ("mu_long", "mu_lat", "rolling_resistance")
+                if (value := getattr(patch, key)) is not None
+            }
+            return level.model_copy(
+                update={"robot": level.robot.model_copy(update=update), "terrain": []}
+            )
+    names = ", ".join(repr(p.name) for p in level.terrain if p.name) or "none with a name"
+    raise ValueError(f"no terrain patch named {name!r} (the level's patches: {names})")
+
+
 def measure_steady_state(
     backend: PhysicsBackend,
     wheels: WheelSpeeds,
