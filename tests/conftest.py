@@ -18,7 +18,8 @@ def _user_folders_apart(tmp_path_factory: pytest.TempPathFactory) -> Any:
     """Keep the camera-calibration cache and the high scores out of the user's folders.
 
     One cache for the whole session (and the processes it starts), so each camera is
-    calibrated once per test run, never reused from an earlier one.
+    calibrated once per test run, never reused from an earlier one. Under pytest-xdist each
+    worker is a session with its own temporary folders, so workers never share a cache.
     """
     saved = {k: os.environ.get(k) for k in ("SKIDSTEER_CACHE_DIR", "SKIDSTEER_DATA_DIR")}
     os.environ["SKIDSTEER_CACHE_DIR"] = str(tmp_path_factory.mktemp("cache"))
