@@ -146,6 +146,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
         raise SandboxError(f"--speed: {exc}") from None
     data = fit.to_json()
     data["fitted_at"] = "reference" if args.speed is None else f"{args.speed} m/s"
+    data["floor"] = "robot" if args.patch is None else args.patch
     turns = fits_by_turn_direction(fit)
     for name, one_way in turns.items():
         part = one_way.to_json()
@@ -156,14 +157,16 @@ def cmd_identify(args: argparse.Namespace) -> int:
         print(json.dumps(data, indent=2))
     else:
         d = level.robot.track_gauge_m
-        print(f"ICR identification of {level.robot.name} (track gauge d = {d:.4f} m)")
+        floor = "its own floor" if args.patch is None else f"the floor of patch {args.patch!r}"
+        print(f"ICR identification of {level.robot.name} on {floor} (track gauge d = {d:.4f} m)")
+        print("  one symmetric fit to left and right turns:")
         print(f"  y_ICRl = {data['y_icr_left_m']:+.4f} m   (track line at {+d / 2:+.4f} m)")
         print(f"  y_ICRr = {data['y_icr_right_m']:+.4f} m   (track line at {-d / 2:+.4f} m)")
         print(f"  x_ICRv = {data['x_icr_v_m']:+.4f} m")
         print(f"  chi    = {data['chi']:.4f}   (effective gauge / real gauge)")
         for name, one_way in turns.items():
             print(
-                f"  {name} turns only: y_ICRl = {one_way.y_icr_left_m:+.4f} m, "
+                f"  {name} turns alone: y_ICRl = {one_way.y_icr_left_m:+.4f} m, "
                 f"y_ICRr = {one_way.y_icr_right_m:+.4f} m, "
                 f"x_ICRv = {one_way.x_icr_v_m:+.4f} m"
             )

@@ -7,6 +7,7 @@ Headless (the Agg backend); matplotlib only.
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -202,7 +203,8 @@ def plot_extras(sim: Simulation, summary: dict[str, Any], path: Path) -> Path:
                 lw=0,
                 label="+-2 sigma",
             )
-        ax.set_ylabel(name, fontsize=8)
+        label = sim.log.extra_labels.get(name, name)
+        ax.set_ylabel("\n".join(textwrap.wrap(label, 18)), fontsize=8)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="upper right")
     axes[-1, 0].set_xlabel("time [s]")

@@ -95,6 +95,7 @@ class RunLog:
         self._csv_path: Path | None = None
         self._csv_writer: Any = None
         self._extra_names: tuple[str, ...] = ()
+        self._extra_labels: dict[str, str] = {}
 
     @property
     def width(self) -> int:
@@ -106,11 +107,17 @@ class RunLog:
         """The names of the controller's extra columns (after ``COLUMNS``, before ``driver``)."""
         return self._extra_names
 
-    def set_extra_columns(self, names: Sequence[str]) -> None:
-        """Declare a controller's extra columns; only while the log has no row."""
+    @property
+    def extra_labels(self) -> dict[str, str]:
+        """The extra columns' descriptions with units, where the controller gave them."""
+        return dict(self._extra_labels)
+
+    def set_extra_columns(self, names: Sequence[str], labels: Sequence[str] | None = None) -> None:
+        """Declare a controller's extra columns and their descriptions, before any row."""
         if len(self):
             raise ValueError("extra log columns are declared before the first row")
         self._extra_names = tuple(names)
+        self._extra_labels = dict(zip(self._extra_names, labels or (), strict=False))
 
     def append_extras(self, values: Sequence[float]) -> None:
         """Set the extra columns of the row appended last (NaN until this is called)."""

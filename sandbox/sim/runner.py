@@ -156,9 +156,10 @@ def run_level(
         camera = camera_recorder(sim, video, frames_dir, frame_format)
         camera.capture()
 
-    extra_columns = tuple(name for name, _ in getattr(ctrl, "log_columns", ()))
+    declared = tuple(getattr(ctrl, "log_columns", ()))
+    extra_columns = tuple(name for name, _ in declared)
     log_values = getattr(ctrl, "log_values", None) if extra_columns else None
-    sim.log.set_extra_columns(extra_columns)
+    sim.log.set_extra_columns(extra_columns, [str(label) for _, label in declared])
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         sim.log.stream_csv(out_dir / "log.csv")

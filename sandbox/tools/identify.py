@@ -185,7 +185,9 @@ def on_patch(level: Level, name: str) -> Level:
             return level.model_copy(
                 update={"robot": level.robot.model_copy(update=update), "terrain": []}
             )
-    names = ", ".join(repr(p.name) for p in level.terrain if p.name) or "none with a name"
+    if not level.terrain:
+        raise ValueError(f"no terrain patch named {name!r}: the level has no terrain patches")
+    names = ", ".join(repr(p.name) for p in level.terrain if p.name) or "none has a name"
     raise ValueError(f"no terrain patch named {name!r} (the level's patches: {names})")
 
 
@@ -292,7 +294,9 @@ def fits_by_turn_direction(fit: IcrFit) -> dict[str, IcrFit]:
     symmetric robot), but the ICRs of a turn need not be: the pair shifts sideways with
     the direction of the turn, by a few per cent of the gauge on a grippy floor and far
     more on ice (``docs/physics.md``, "What emerges"). This is what an online estimator
-    sees in a steady turn. A direction without a turning manoeuvre is left out.
+    sees in a steady turn. A direction without a turning manoeuvre is left out; a
+    direction with one manoeuvre is fitted exactly (its residuals are zero by
+    construction, not a check).
     """
     out: dict[str, IcrFit] = {}
     for name, sign in (("left", 1.0), ("right", -1.0)):
