@@ -191,6 +191,8 @@ def run_sweep(config: SweepConfig, *, progress: bool = False) -> SweepResult:
         if table is not None:
             table.close()
     rows.sort(key=lambda r: int(r["run"]))
+    if interrupted and out is not None:
+        CsvRows.rewrite(out / "sweep.csv", columns(config), rows)
     result = SweepResult(config, rows, len(jobs), interrupted, time.perf_counter() - start)
     if out is not None:
         result.files = write_outputs(result, base, out)

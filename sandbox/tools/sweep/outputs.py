@@ -121,6 +121,21 @@ class CsvRows:
         """Close the file."""
         self._handle.close()
 
+    @staticmethod
+    def rewrite(path: Path, names: Sequence[str], rows: Sequence[Mapping[str, Any]]) -> None:
+        """Write the whole table again from ``rows``, through a temporary file replaced at once.
+
+        After an interrupt: the signal may have come between a finished run joining the
+        sweep's rows and its line reaching the file, so the file is made to hold exactly
+        the finished runs that the summary counts.
+        """
+        tmp = path.with_name(path.name + ".tmp")
+        table = CsvRows(tmp, names)
+        for row in rows:
+            table.write(row)
+        table.close()
+        tmp.replace(path)
+
 
 # -------------------------------------------------------------------------- statistics
 
