@@ -8,10 +8,11 @@ each frame, so colour costs little over grey.
 How a frame is made (the errors the paper blames on the webcam's distortion and on
 detection noise need both to be modelled):
 
-- The static background is made once: the floor texture (tiles, mottling, stones as taped
-  bumps) lives in world coordinates and is sampled through the per-pixel rays of the
-  distorted camera (``cv2.remap``); walls and rocks are projected with the same model and
-  drawn with ``cv2.fillPoly``; then uneven lighting and optional optics blur.
+- The static background is made once (``background``): the floor texture (tiles,
+  mottling, stones as taped bumps) lives in world coordinates and is sampled through the
+  per-pixel rays of the distorted camera (``cv2.remap``); walls and rocks are projected
+  with the same model and drawn with ``cv2.fillPoly``; then uneven lighting and optional
+  optics blur.
 - Each frame restores the robot's previous and current bounding boxes from the cached
   background, projects the robot's outline points (tracks, chassis, rocket plate) through
   the distortion model and fills them; motion blur averages the robot drawn at several
@@ -36,40 +37,33 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from sandbox.sensing.vision.background import StaticBackground, clip_box
 from sandbox.sensing.vision.camera import Camera, CameraSpec, FloatArray
 from sandbox.sensing.vision.effects import (
     AutoGain,
     SensorFrame,
     SensorNoise,
     full_frame,
-    vignetting_gain,
 )
-from sandbox.sensing.vision.floor import floor_view, patch_bgr
 from sandbox.sensing.vision.occluders import fill_polygon, project_occluders
 from sandbox.sensing.vision.robot_draw import draw_robot, merge, overlap
 from sandbox.sensing.vision.scene import (
     CHECKER_DARK,
     CHECKER_LIGHT,
-    ROCK_BGR,
     NoiseBank,
-    draw_walls,
-    lighting,
 )
 from sandbox.sensing.vision.shapes import (
     CHASSIS_SIDE_BGR,
     CHASSIS_TOP_BGR,
-    SHIFT,
     TRACK_BGR,
     Box,
     Colour,
     Image,
     RobotShape,
-    RockShape,
     polygon_centroid,
     rocket_plate,
 )
-from sandbox.world.level import Bump, Level, Rock
-from sandbox.world.terrain import patch_tint
+from sandbox.world.level import Level
 from sandbox.world.types import Pose
 
 __all__ = [
@@ -121,26 +115,11 @@ class FrameRenderer:
         )
         self._view_r2 = max(r_valid - 1.5 * r_robot, 0.0) ** 2
         self._w, self._h = camera.width, camera.height
-        sigma = self.spec.optics_blur_sigma_px
-        self._blur_r = math.ceil(3 * sigma) if sigma > 0 else 0
 
-        bumps = [s for s in level.stones if isinstance(s, Bump)]
-        rocks = [s for s in level.stones if isinstance(s, Rock)]
-        patches = [
-            (np.asarray(p.points_m, dtype=np.float64), patch_bgr(patch_tint(p, level.robot)))
-            for p in level.terrain
-        ]
-        scene = floor_view(camera, level.arena, bumps, rng, patches)
-        if level.arena.walls:
-            draw_walls(scene, camera, level.arena)
-        self._scene_base = scene
-        self._gain = lighting(camera, self.spec.lighting_unevenness, rng)
-        if self.spec.vignetting > 0:
-            self._gain *= vignetting_gain(self._h, self._w, self.spec.vignetting)
-        self._rock_shapes = [RockShape(r, rng) for r in rocks]
-        self._rock_poses = [Pose(r.x_m, r.y_m, 0.0) for r in rocks]
-        self._background = np.zeros((self._h, self._w, 3), np.uint8)
-        self._update_background((0, 0, self._w, self._h))
+        self._static = StaticBackground(level, camera, rng)
+        self._background = self._static.image
+        self._gain = self._static.gain
+        self._blur_r = self._static.blur_radius
         self._mean_level = float(self._background.mean())
         margin = 32
         self.webcam = self.spec.webcam_effects
@@ -190,72 +169,10 @@ class FrameRenderer:
         """The lighting gain per pixel (H, W) [-]."""
         return self._gain
 
-    def _rock_box(self, index: int, pose: Pose) -> Box | None:
-        base, top = self._rock_shapes[index].world(pose)
-        pts = np.concatenate([base, top])
-        if not self.camera.model.visible(pts).all():
-            return None
-        return self._clip_box(self.camera.model.project(pts), 2 + self._blur_r)
-
-    def _update_background(self, box: Box) -> None:
-        """Recompose the background inside ``box``: scene, rocks, lighting, optics blur."""
-        r = self._blur_r
-        x0, y0 = max(box[0] - r, 0), max(box[1] - r, 0)
-        x1, y1 = min(box[2] + r, self._w), min(box[3] + r, self._h)
-        patch = self._scene_base[y0:y1, x0:x1].copy()
-        for shape, pose in zip(self._rock_shapes, self._rock_poses, strict=True):
-            base, top = shape.world(pose)
-            hull_pts = np.concatenate([base, top])
-            if not self.camera.model.visible(hull_pts).all():
-                continue
-            uv = self.camera.model.project(hull_pts) - (x0, y0)
-            hull = cv2.convexHull(np.rint(uv * (1 << SHIFT)).astype(np.int32))
-            dark = tuple(0.65 * shape.tint * c for c in ROCK_BGR)
-            cv2.fillPoly(patch, [hull], dark, cv2.LINE_AA, SHIFT)
-            top_uv = self.camera.model.project(top) - (x0, y0)
-            light = tuple(min(255.0, shape.tint * c) for c in ROCK_BGR)
-            cv2.fillPoly(
-                patch, [np.rint(top_uv * (1 << SHIFT)).astype(np.int32)], light, cv2.LINE_AA, SHIFT
-            )
-        lit = np.clip(patch * self._gain[y0:y1, x0:x1, None] + 0.5, 0, 255).astype(np.uint8)
-        if r > 0:
-            lit = cv2.GaussianBlur(lit, (2 * r + 1, 2 * r + 1), self.spec.optics_blur_sigma_px)
-        bx0, by0 = box[0] - x0, box[1] - y0
-        self._background[box[1] : box[3], box[0] : box[2]] = lit[
-            by0 : by0 + box[3] - box[1], bx0 : bx0 + box[2] - box[0]
-        ]
-
-    def _move_rocks(self, rocks: Sequence[Pose]) -> list[Box]:
-        """Redraw the background where rocks moved; return the boxes that changed."""
-        dirty: list[Box] = []
-        for i, (old, new) in enumerate(zip(self._rock_poses, rocks, strict=False)):
-            if (
-                abs(old.x - new.x) < 1e-4
-                and abs(old.y - new.y) < 1e-4
-                and abs(old.theta - new.theta) < 1e-3
-            ):
-                continue
-            for box in (self._rock_box(i, old), self._rock_box(i, new)):
-                if box is not None:
-                    dirty.append(box)
-            self._rock_poses[i] = new
-        dirty = merge(dirty)
-        for box in dirty:
-            self._update_background(box)
-        return dirty
-
     # ----------------------------------------------------------------- robot
 
     def _clip_box(self, uv: FloatArray, margin: int) -> Box | None:
-        lo = uv.min(axis=0)
-        hi = uv.max(axis=0)
-        x0 = max(math.floor(lo[0]) - margin, 0)
-        y0 = max(math.floor(lo[1]) - margin, 0)
-        x1 = min(math.ceil(hi[0]) + margin + 1, self._w)
-        y1 = min(math.ceil(hi[1]) + margin + 1, self._h)
-        if x0 >= x1 or y0 >= y1:
-            return None
-        return (x0, y0, x1, y1)
+        return clip_box(uv, margin, self._w, self._h)
 
     def project_robot(
         self, pose: Pose, rate: tuple[float, float, float] | None = None
@@ -331,7 +248,7 @@ class FrameRenderer:
             :class:`SensorFrame` that makes its pixels where they are read (webcam).
         """
         frame = self._frame
-        dirty = self._move_rocks(rocks) if rocks is not None else []
+        dirty = self._static.move_rocks(rocks) if rocks is not None else []
         poses: Sequence[Pose] = (
             () if robot is None else (robot,) if isinstance(robot, Pose) else robot
         )
