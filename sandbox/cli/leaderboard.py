@@ -15,6 +15,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from sandbox.cli.options import int_at_least, positive_float
+
 DEFAULT_COMMAND = "skidsteer leaderboard --out docs"
 """The command that regenerates ``docs/leaderboard.md``."""
 
@@ -46,19 +48,22 @@ def add_leaderboard_command(sub: Any) -> argparse.ArgumentParser:
     board.add_argument(
         "--seeds",
         "-n",
-        type=int,
+        type=int_at_least(1, 10_000_000),
         default=1,
         metavar="N",
         help="seeds 0..N-1 per level and controller (default 1)",
     )
     board.add_argument("--backend", "-b", default="physics", help="physics (default) or kinematic")
     board.add_argument(
-        "--duration", type=float, metavar="S", help="run length [s] (default: each level's)"
+        "--duration",
+        type=positive_float,
+        metavar="S",
+        help="run length [s] (default: each level's)",
     )
     board.add_argument(
         "--workers",
         "-j",
-        type=int,
+        type=int_at_least(1, 1024),
         default=os.cpu_count() or 1,
         metavar="K",
         help="worker processes (default: one per core)",
@@ -94,10 +99,6 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
     from sandbox.world.level import validate_level
     from sandbox.world.shipped import resolve_level, shipped_levels
 
-    if args.seeds < 1:
-        raise SweepError(f"--seeds: expected at least 1, got {args.seeds}")
-    if args.workers < 1:
-        raise SweepError(f"--workers: expected at least 1, got {args.workers}")
     paths = [resolve_level(a) for a in args.levels] if args.levels else shipped_levels()
     names = (
         [c.strip() for c in args.controllers.split(",") if c.strip()]
