@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -315,30 +316,20 @@ def batch_step(
             r_i = float(radius[i])
             a_l, a_r = float(w0l[i]), float(w0r[i])
             terms = mine.get(i)
-            if terms is None:
-                sums = flat_sums(
-                    c * bvx + s_ * bvy,
-                    c * bvy - s_ * bvx,
-                    bw,
-                    r_i * a_l,
-                    r_i * a_r,
-                    float(eps2[i]),
-                    one[1],
-                    math.sqrt,
-                    0.0,
-                )
-            else:
-                sums = step_sums(
-                    c * bvx + s_ * bvy,
-                    c * bvy - s_ * bvx,
-                    bw,
-                    r_i * a_l,
-                    r_i * a_r,
-                    float(eps2[i]),
-                    terms,
-                    math.sqrt,
-                    0.0,
-                )
+            # Flat ground: the factored sums over the robot's tracks; else the general ones.
+            sums_of: Callable[..., StepSums] = flat_sums if terms is None else step_sums
+            contacts: Any = one[1] if terms is None else terms
+            sums = sums_of(
+                c * bvx + s_ * bvy,
+                c * bvy - s_ * bvx,
+                bw,
+                r_i * a_l,
+                r_i * a_r,
+                float(eps2[i]),
+                contacts,
+                math.sqrt,
+                0.0,
+            )
             m1 = one[0]
             ml, mr = float(mode_l[i]), float(mode_r[i])
             vl_i, vr_i = float(volts_l[i]), float(volts_r[i])
