@@ -11,7 +11,7 @@ import copy
 import itertools
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -272,19 +272,13 @@ def plan_jobs(config: SweepConfig) -> tuple[Level, list[SweepJob]]:
         for seed in seeds:
             index = len(jobs)
             jobs.append(
-                SweepJob(
-                    index,
-                    raw,
-                    str(path),
-                    config.controller,
-                    spec,
-                    dict(config.params),
-                    point,
-                    seed,
-                    dict(config.randomize),
-                    config.backend,
-                    config.duration_s,
-                    str(log_root / f"{index:05d}") if log_root else None,
+                replace(
+                    probe,
+                    index=index,
+                    params=dict(config.params),
+                    seed=seed,
+                    randomize=dict(config.randomize),
+                    log_dir=str(log_root / f"{index:05d}") if log_root else None,
                 )
             )
     return base, jobs
